@@ -1,0 +1,118 @@
+//! The invertible domain of a model's direct map, computed from the model itself.
+//!
+//! The domain is the largest origin-centred disk on which the Jacobian determinant of the
+//! direct map stays positive. For a radial map r ↦ g(r) the determinant is
+//! (g(r)/r)·g'(r), so the disk ends at the fold g'(r) = 0 (or a pole): past it two ideal
+//! radii share one distorted radius and the inverse is not unique. Non-radial terms
+//! (decentering, prism, tilt) make the boundary depend on the direction, so the radius is
+//! the minimum over directions.
+
+use crate::model::{lift, Model};
+use crate::scalar::Dual;
+
+/// Samples along a ray; the grid is cubic in the index, dense near the centre and
+/// 0.07 % apart near the scan limit, before bisection refines the crossing.
+const RAY_SAMPLES: usize = 4096;
+/// Directions scanned for a model without rotational symmetry (every 5°).
+const RAY_DIRECTIONS: usize = 72;
+/// Bisection steps: 60 halvings take any bracket below one ulp of the radius.
+const BISECTIONS: usize = 60;
+/// Golden-section steps refining the worst direction: 40 steps shrink the 10° bracket to
+/// below 1e-8 rad.
+const GOLDEN_STEPS: usize = 40;
+
+fn det_at<M: Model>(m: &M, dp: &[Dual<2>], r: f64, theta: f64) -> f64 {
+    let (_, j) = m.map_with_jacobian(dp, [r * theta.cos(), r * theta.sin()]);
+    let det = j[0][0] * j[1][1] - j[0][1] * j[1][0];
+    // A pole or overflow ends the domain as a fold does.
+    if det.is_finite() {
+        det
+    } else {
+        -1.0
+    }
+}
+
+/// The first radius along direction `theta` at which the determinant stops being
+/// positive, searched on `grid` (increasing radii, starting near 0).
+fn first_fold<M: Model>(m: &M, dp: &[Dual<2>], theta: f64, grid: impl Iterator<Item = f64>) -> f64 {
+    let mut lo = 0.0;
+    for r in grid {
+        if det_at(m, dp, r, theta) <= 0.0 {
+            let mut hi = r;
+            for _ in 0..BISECTIONS {
+                let mid = 0.5 * (lo + hi);
+                if det_at(m, dp, mid, theta) > 0.0 {
+                    lo = mid;
+                } else {
+                    hi = mid;
+                }
+            }
+            return lo;
+        }
+        lo = r;
+    }
+    f64::INFINITY
+}
+
+fn cubic_grid(limit: f64, n: usize) -> impl Iterator<Item = f64> {
+    (1..=n).map(move |i| limit * (i as f64 / n as f64).powi(3))
+}
+
+/// The radius of the invertible disk of `m`'s direct map, in the model's units; `inf` when
+/// the map does not fold within its scan limit, 0 when it is already singular at the centre.
+pub fn invertible_radius<M: Model>(m: &M) -> f64 {
+    let limit = m.domain_scan_limit();
+    if !limit.is_finite() {
+        return f64::INFINITY;
+    }
+    let dp = lift::<2>(m.params());
+    if det_at(m, &dp, 0.0, 0.0) <= 0.0 {
+        return 0.0;
+    }
+    let scan = |theta: f64| first_fold(m, &dp, theta, cubic_grid(limit, RAY_SAMPLES));
+    if m.radially_symmetric() {
+        return scan(0.0);
+    }
+    let step = std::f64::consts::TAU / RAY_DIRECTIONS as f64;
+    let (mut best_theta, mut best) = (0.0, f64::INFINITY);
+    for i in 0..RAY_DIRECTIONS {
+        let theta = i as f64 * step;
+        let r = scan(theta);
+        if r < best {
+            best = r;
+            best_theta = theta;
+        }
+    }
+    if !best.is_finite() {
+        return best;
+    }
+    // Near the worst direction the fold radius varies smoothly: search a window around the
+    // previous best on a fine local grid, then take the smallest radius seen anywhere.
+    // No fold inside the window counts as one at its edge, which steers the search back.
+    let near = |theta: f64| {
+        let edge = 1.5 * best;
+        let local = (1..=256).map(move |i| edge * i as f64 / 256.0);
+        first_fold(m, &dp, theta, local).min(edge)
+    };
+    let invphi = (5f64.sqrt() - 1.0) / 2.0;
+    let (mut a, mut b) = (best_theta - step, best_theta + step);
+    let mut c = b - invphi * (b - a);
+    let mut d = a + invphi * (b - a);
+    let (mut fc, mut fd) = (near(c), near(d));
+    for _ in 0..GOLDEN_STEPS {
+        if fc < fd {
+            b = d;
+            d = c;
+            fd = fc;
+            c = b - invphi * (b - a);
+            fc = near(c);
+        } else {
+            a = c;
+            c = d;
+            fc = fd;
+            d = a + invphi * (b - a);
+            fd = near(d);
+        }
+    }
+    best.min(fc).min(fd)
+}

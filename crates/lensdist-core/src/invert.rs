@@ -1,0 +1,243 @@
+//! Exact inversion of a direct map: a closed form where the model has one, otherwise a
+//! trust-region Newton iteration confined to the invertible domain, with a verdict per point.
+
+use crate::model::{Model, BLOCK};
+use crate::scalar::{Dual, Lanes, Real};
+
+/// What happened to one point.
+#[repr(u8)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum Status {
+    /// Inverted: the residual is at round-off and the point lies in the invertible domain.
+    #[default]
+    Converged = 0,
+    /// The input had a NaN or an infinity.
+    NonFinite = 1,
+    /// No preimage inside the invertible domain: the point lies past the fold.
+    OutsideDomain = 2,
+    /// The iteration ran out of steps or stalled away from a solution.
+    NotConverged = 3,
+}
+
+/// Per-point report of an inversion.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct PointInfo {
+    pub status: Status,
+    pub iterations: u32,
+    /// |f(x) − q| at the returned point, in the model's units (NaN when there is none).
+    pub residual: f64,
+}
+
+#[derive(Clone, Copy, Debug)]
+pub struct InverseOptions {
+    pub max_iterations: u32,
+    /// Radius of the invertible disk of the direct map (`inf` when it never folds).
+    pub domain_radius: f64,
+}
+
+impl Default for InverseOptions {
+    fn default() -> Self {
+        InverseOptions {
+            max_iterations: 100,
+            domain_radius: f64::INFINITY,
+        }
+    }
+}
+
+/// Newton stops once |f(x) − q| ≤ RESIDUAL_TOL·(1 + |q|); one more Newton step (quadratic
+/// convergence) then takes the point error from ~1e-14 to round-off.
+const RESIDUAL_TOL: f64 = 1e-14;
+/// When no step can lower the residual any further, the iteration has reached the
+/// round-off floor of evaluating f; a residual up to this (relative) is still a solution
+/// (terms of size ~100 cancelling near a frame corner leave ~1e-13 of noise).
+const STALL_ACCEPT_TOL: f64 = 1e-11;
+/// A step shorter than this (relative to 1 + |x|) changes nothing in f64.
+const STEP_TOL: f64 = 4.0 * f64::EPSILON;
+/// Iterates are kept this far inside the domain boundary, where the Jacobian is singular.
+const BOUNDARY_MARGIN: f64 = 1e-12;
+
+// Not `hypot`: libm's costs ~20 ns and the batch calls this several times per step;
+// overflow needs |v| > 1e154, far outside any lens model.
+#[inline(always)]
+fn norm(v: [f64; 2]) -> f64 {
+    (v[0] * v[0] + v[1] * v[1]).sqrt()
+}
+
+/// Solves f(x) = q for x, where f is `m`'s direct map; `dp` is `m.params()` lifted to
+/// `Dual<2>` (see [`crate::model::lift`]).
+pub fn invert_point<M: Model>(m: &M, dp: &[Dual<2>], q: [f64; 2], opts: &InverseOptions) -> ([f64; 2], PointInfo) {
+    const NAN2: [f64; 2] = [f64::NAN, f64::NAN];
+    if !(q[0].is_finite() && q[1].is_finite()) {
+        let info = PointInfo {
+            status: Status::NonFinite,
+            iterations: 0,
+            residual: f64::NAN,
+        };
+        return (NAN2, info);
+    }
+    let rmax = opts.domain_radius * (1.0 - BOUNDARY_MARGIN);
+    let clip = |x: [f64; 2]| {
+        let n2 = x[0] * x[0] + x[1] * x[1];
+        if n2 > rmax * rmax {
+            let s = rmax / n2.sqrt();
+            [x[0] * s, x[1] * s]
+        } else {
+            x
+        }
+    };
+    let scale = 1.0 + norm(q);
+    if let Some(x) = m.closed_form_inverse(q) {
+        let f = m.apply(x);
+        let residual = norm([f[0] - q[0], f[1] - q[1]]);
+        let ok = residual <= STALL_ACCEPT_TOL * scale && norm(x) <= opts.domain_radius;
+        let status = if ok { Status::Converged } else { Status::OutsideDomain };
+        let info = PointInfo {
+            status,
+            iterations: 0,
+            residual,
+        };
+        return (if ok { x } else { NAN2 }, info);
+    }
+
+    let mut x = clip(m.inverse_start(q));
+    let (f0, mut j) = m.map_with_jacobian(dp, x);
+    let mut r = [f0[0] - q[0], f0[1] - q[1]];
+    let mut rn = norm(r);
+    let mut delta = scale;
+    let mut iterations = 0;
+    let mut status = Status::NotConverged;
+    while rn.is_finite() {
+        let det = j[0][0] * j[1][1] - j[0][1] * j[1][0];
+        let mut dx = [
+            -(j[1][1] * r[0] - j[0][1] * r[1]) / det,
+            -(j[0][0] * r[1] - j[1][0] * r[0]) / det,
+        ];
+        if !(dx[0].is_finite() && dx[1].is_finite()) {
+            // Singular Jacobian: fall back to steepest descent on |r|².
+            dx = [-(j[0][0] * r[0] + j[1][0] * r[1]), -(j[0][1] * r[0] + j[1][1] * r[1])];
+        }
+        if rn <= RESIDUAL_TOL * scale {
+            let polished = clip([x[0] + dx[0], x[1] + dx[1]]);
+            if polished[0].is_finite() && polished[1].is_finite() {
+                x = polished;
+            }
+            status = Status::Converged;
+            break;
+        }
+        if iterations >= opts.max_iterations {
+            break;
+        }
+        iterations += 1;
+        let dn = norm(dx);
+        if dn > delta {
+            dx = [dx[0] * delta / dn, dx[1] * delta / dn];
+        }
+        let xn = clip([x[0] + dx[0], x[1] + dx[1]]);
+        let (fn_, jn) = m.map_with_jacobian(dp, xn);
+        let rn_vec = [fn_[0] - q[0], fn_[1] - q[1]];
+        let rnn = norm(rn_vec);
+        let taken = norm([xn[0] - x[0], xn[1] - x[1]]);
+        if rnn < rn {
+            x = xn;
+            j = jn;
+            r = rn_vec;
+            rn = rnn;
+            delta = delta.max(2.0 * taken);
+        } else {
+            delta = 0.25 * taken;
+            if delta <= STEP_TOL * (1.0 + norm(x)) {
+                if rn <= STALL_ACCEPT_TOL * scale {
+                    status = Status::Converged;
+                }
+                break;
+            }
+        }
+    }
+    if status == Status::Converged {
+        // A solution must lie where the map is locally invertible; anything else is a
+        // preimage past the fold. (`j` is the Jacobian at the last iterate, one round-off
+        // step from x.)
+        let det = j[0][0] * j[1][1] - j[0][1] * j[1][0];
+        if det.is_nan() || det <= 0.0 || norm(x) > opts.domain_radius {
+            status = Status::OutsideDomain;
+        }
+    } else if norm(x) >= rmax * (1.0 - 1e-9) {
+        // Stuck on the boundary of the domain: the target has no preimage inside it.
+        status = Status::OutsideDomain;
+    }
+    let info = PointInfo {
+        status,
+        iterations,
+        residual: rn,
+    };
+    if status == Status::Converged {
+        (x, info)
+    } else {
+        (NAN2, info)
+    }
+}
+
+/// Plain Newton steps the block path takes before its check: from the model's start,
+/// three steps reach round-off for ordinary lenses (the error squares at each step).
+const BLOCK_STEPS: u32 = 3;
+
+/// Inverts `BLOCK` points with branch-free Newton steps evaluated in lockstep (SIMD where
+/// the model provides `map_with_jacobian_lanes`), then hands every lane that did not meet
+/// [`invert_point`]'s tolerance and domain tests to `invert_point` — so each result and
+/// verdict obeys `invert_point`'s rules; the easy points are just faster.
+#[inline(always)]
+pub fn invert_block<M: Model>(
+    m: &M,
+    dp: &[Dual<2>],
+    q: &[[f64; 2]; BLOCK],
+    opts: &InverseOptions,
+    out: &mut [[f64; 2]; BLOCK],
+    info: &mut [PointInfo; BLOCK],
+) {
+    let mut qx = Lanes([0.0; BLOCK]);
+    let mut qy = Lanes([0.0; BLOCK]);
+    for l in 0..BLOCK {
+        qx.0[l] = q[l][0];
+        qy.0[l] = q[l][1];
+    }
+    let (mut x, mut y) = m.inverse_start_lanes(qx, qy);
+    let mut rx = qx;
+    let mut ry = qy;
+    let mut det = qx;
+    let mut dx = qx;
+    let mut dy = qy;
+    for step in 0..=BLOCK_STEPS {
+        let (f, j) = m.map_with_jacobian_lanes(dp, x, y);
+        rx = f[0] - qx;
+        ry = f[1] - qy;
+        det = j[0][0] * j[1][1] - j[0][1] * j[1][0];
+        let inv = det.recip();
+        dx = (j[0][1] * ry - j[1][1] * rx) * inv;
+        dy = (j[1][0] * rx - j[0][0] * ry) * inv;
+        if step < BLOCK_STEPS {
+            x = x + dx;
+            y = y + dy;
+        }
+    }
+    let r2max = opts.domain_radius * opts.domain_radius;
+    for l in 0..BLOCK {
+        let rn2 = rx.0[l] * rx.0[l] + ry.0[l] * ry.0[l];
+        // (1 + |q|)² ≥ 1 + |q|²: a slightly stricter test than `invert_point`'s, no sqrt.
+        let tol2 = RESIDUAL_TOL * RESIDUAL_TOL * (1.0 + q[l][0] * q[l][0] + q[l][1] * q[l][1]);
+        let xp = [x.0[l] + dx.0[l], y.0[l] + dy.0[l]];
+        let inside = xp[0] * xp[0] + xp[1] * xp[1] < r2max && det.0[l] > 0.0;
+        // NaN anywhere fails these comparisons and takes the careful path.
+        if rn2 <= tol2 && inside {
+            out[l] = xp;
+            info[l] = PointInfo {
+                status: Status::Converged,
+                iterations: BLOCK_STEPS,
+                residual: rn2.sqrt(),
+            };
+        } else {
+            let (xl, il) = invert_point(m, dp, q[l], opts);
+            out[l] = xl;
+            info[l] = il;
+        }
+    }
+}

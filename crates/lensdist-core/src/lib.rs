@@ -1,0 +1,20 @@
+//! lensdist-core: camera lens distortion models, their exact inverses and batch kernels.
+//!
+//! A model is written once, generic over [`scalar::Real`] ([`model::Model`]); dual
+//! numbers give its Jacobians, [`domain`] finds where it can be inverted and [`invert`]
+//! inverts it there, flagging every point it cannot. [`registry::REGISTRY`] lists the models.
+
+// Lane and dual loops index several arrays in lockstep; iterator chains would hide that.
+#![allow(clippy::needless_range_loop)]
+
+pub mod batch;
+pub mod domain;
+pub mod invert;
+pub mod model;
+pub mod models;
+pub mod registry;
+pub mod scalar;
+
+pub use invert::{InverseOptions, PointInfo, Status};
+pub use model::{Direction, Example, Layout, Model, ModelError, ParamSpec};
+pub use registry::{build, DynModel, ModelEntry, REGISTRY};

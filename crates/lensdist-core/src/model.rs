@@ -1,0 +1,241 @@
+//! The model abstraction: one generic definition per model, from which evaluation,
+//! Jacobians (by dual numbers), the inverse and the invertible domain all follow.
+
+use crate::scalar::{Dual, Lanes, Real};
+
+/// Points handled together by the block kernels (see [`crate::invert::invert_block`]).
+pub const BLOCK: usize = 8;
+/// Values and point Jacobians of `BLOCK` points, structure of arrays.
+pub type LaneJac = ([Lanes<BLOCK>; 2], [[Lanes<BLOCK>; 2]; 2]);
+use std::collections::BTreeMap;
+use std::fmt;
+
+/// How many parameters a model has in each of its groups, e.g. `k=3, p=2` for Brown.
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub struct Layout(pub BTreeMap<String, usize>);
+
+impl Layout {
+    pub fn from_pairs(pairs: &[(&str, usize)]) -> Self {
+        Layout(pairs.iter().map(|(k, v)| (k.to_string(), *v)).collect())
+    }
+    /// The count of group `key`, 0 when absent.
+    pub fn get(&self, key: &str) -> usize {
+        self.0.get(key).copied().unwrap_or(0)
+    }
+    /// Rejects keys the model does not know, naming them and the ones it does.
+    pub fn check_keys(&self, model: &str, known: &[&str]) -> Result<(), ModelError> {
+        match self.0.keys().find(|k| !known.contains(&k.as_str())) {
+            Some(bad) => Err(ModelError(format!(
+                "{model}: unknown layout group {bad:?}; the groups are {known:?}"
+            ))),
+            None => Ok(()),
+        }
+    }
+}
+
+/// A parameter set for the shared test suite: the model, and the radius (in its units)
+/// its points are expected to reach, e.g. a frame corner.
+#[derive(Clone, Debug)]
+pub struct Example {
+    pub label: &'static str,
+    pub direction: Direction,
+    pub layout: Layout,
+    pub params: Vec<f64>,
+    pub radius: f64,
+}
+
+/// Which way a model's own formula ("the direct map") goes.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Direction {
+    /// ideal → distorted (OpenCV, Metashape, COLMAP, ROS, Lensfun).
+    Distortion,
+    /// distorted → ideal (PhotoModeler).
+    Correction,
+}
+
+impl Direction {
+    pub fn parse(s: &str) -> Result<Self, ModelError> {
+        match s {
+            "distortion" => Ok(Direction::Distortion),
+            "correction" => Ok(Direction::Correction),
+            other => Err(ModelError(format!(
+                "direction must be \"distortion\" or \"correction\", got {other:?}"
+            ))),
+        }
+    }
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Direction::Distortion => "distortion",
+            Direction::Correction => "correction",
+        }
+    }
+}
+
+/// An invalid model description: the message names the field at fault.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ModelError(pub String);
+
+impl fmt::Display for ModelError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+impl std::error::Error for ModelError {}
+
+/// One parameter: its name and its unit, where `L` is the unit of the coordinates the
+/// model works in (focal-normalized, mm or pixels).
+#[derive(Clone, Debug, PartialEq)]
+pub struct ParamSpec {
+    pub name: String,
+    pub unit: String,
+}
+
+impl ParamSpec {
+    pub fn new(name: impl Into<String>, unit: impl Into<String>) -> Self {
+        ParamSpec {
+            name: name.into(),
+            unit: unit.into(),
+        }
+    }
+}
+
+/// A distortion model, written once over its scalar type.
+///
+/// The implementor holds its structure (how many coefficients of each kind) and its
+/// parameter values; `map` takes the parameters as an argument so that the same formula
+/// differentiates with respect to them.
+pub trait Model: Send + Sync + Clone + 'static {
+    /// The registry name.
+    const NAME: &'static str;
+    /// One line for `models()`; the full formula lives in the model's module docs.
+    const SUMMARY: &'static str;
+    /// The group names of the layout, e.g. `["k", "d", "p", "s", "tilt"]` for Brown.
+    const LAYOUT_KEYS: &'static [&'static str];
+
+    /// Builds the model from its layout (how many parameters of each group) and values.
+    fn from_layout(direction: Direction, layout: &Layout, params: Vec<f64>) -> Result<Self, ModelError>;
+    /// Example parameter sets that the shared test suite runs every model through.
+    fn examples() -> Vec<Example>;
+
+    fn direction(&self) -> Direction;
+    fn layout(&self) -> Layout;
+    /// Parameter names and units, in the order of `params`.
+    fn param_specs(&self) -> Vec<ParamSpec>;
+    fn params(&self) -> &[f64];
+    /// The direct map (ideal → distorted for a distortion model, distorted → ideal for a
+    /// correction model) at point `p` with parameters `params`.
+    fn map<T: Real>(&self, params: &[T], p: [T; 2]) -> [T; 2];
+
+    /// Whether the map commutes with rotations about the origin; then the invertible
+    /// domain is found along a single ray.
+    fn radially_symmetric(&self) -> bool;
+    /// A radius beyond which no fold of the direct map can start (or beyond which the
+    /// model is not meant to be used); the domain search scans `[0, limit]`.
+    fn domain_scan_limit(&self) -> f64;
+
+    /// Direct map and its Jacobian with respect to the point, `j[row][col] = ∂out_row/∂p_col`.
+    /// `dual_params` is `self.params()` lifted to `Dual<2>` once by the caller, so the hot
+    /// loop allocates nothing. Models may override this with an analytic version; the test
+    /// suite compares both.
+    #[inline(always)]
+    fn map_with_jacobian(&self, dual_params: &[Dual<2>], p: [f64; 2]) -> ([f64; 2], [[f64; 2]; 2]) {
+        dual_jacobian(self, dual_params, p)
+    }
+
+    /// `map_with_jacobian` for `BLOCK` points at once (structure of arrays). The default
+    /// loops over the lanes; a model whose Jacobian is written over `T: Real` can evaluate
+    /// all lanes in one SIMD pass instead.
+    #[inline(always)]
+    fn map_with_jacobian_lanes(&self, dual_params: &[Dual<2>], x: Lanes<BLOCK>, y: Lanes<BLOCK>) -> LaneJac {
+        let mut f = [Lanes([0.0; BLOCK]); 2];
+        let mut j = [[Lanes([0.0; BLOCK]); 2]; 2];
+        for l in 0..BLOCK {
+            let (fl, jl) = self.map_with_jacobian(dual_params, [x.0[l], y.0[l]]);
+            for a in 0..2 {
+                f[a].0[l] = fl[a];
+                for b in 0..2 {
+                    j[a][b].0[l] = jl[a][b];
+                }
+            }
+        }
+        (f, j)
+    }
+
+    /// An exact inverse of the direct map, where the model has one.
+    fn closed_form_inverse(&self, _q: [f64; 2]) -> Option<[f64; 2]> {
+        None
+    }
+
+    /// The starting point of the Newton inversion.
+    #[inline(always)]
+    fn inverse_start(&self, q: [f64; 2]) -> [f64; 2] {
+        q
+    }
+
+    /// `inverse_start` for a block of points.
+    #[inline(always)]
+    fn inverse_start_lanes(&self, x: Lanes<BLOCK>, y: Lanes<BLOCK>) -> (Lanes<BLOCK>, Lanes<BLOCK>) {
+        let (mut sx, mut sy) = (x, y);
+        for l in 0..BLOCK {
+            let s = self.inverse_start([x.0[l], y.0[l]]);
+            sx.0[l] = s[0];
+            sy.0[l] = s[1];
+        }
+        (sx, sy)
+    }
+
+    /// Evaluates the direct map at `p` in f64.
+    #[inline(always)]
+    fn apply(&self, p: [f64; 2]) -> [f64; 2] {
+        self.map(self.params(), p)
+    }
+}
+
+/// `params` lifted to constants of `Dual<N>`.
+pub fn lift<const N: usize>(params: &[f64]) -> Vec<Dual<N>> {
+    params.iter().map(|&v| Dual::cst(v)).collect()
+}
+
+/// The point Jacobian computed with `Dual<2>`: the default of `map_with_jacobian` and the
+/// reference every analytic override is tested against.
+#[inline(always)]
+pub fn dual_jacobian<M: Model>(m: &M, params: &[Dual<2>], p: [f64; 2]) -> ([f64; 2], [[f64; 2]; 2]) {
+    let out = m.map(params, [Dual::var(p[0], 0), Dual::var(p[1], 1)]);
+    (
+        [out[0].re, out[1].re],
+        [[out[0].eps[0], out[0].eps[1]], [out[1].eps[0], out[1].eps[1]]],
+    )
+}
+
+/// Number of parameter directions carried per pass when differentiating with respect to
+/// the parameters: a Jacobian of P parameters takes ⌈P / PARAM_CHUNK⌉ passes.
+const PARAM_CHUNK: usize = 4;
+
+/// Jacobian of the direct map with respect to the parameters at `p`, row-major 2×P.
+pub fn param_jacobian<M: Model>(m: &M, p: [f64; 2]) -> Vec<f64> {
+    let base = m.params();
+    let np = base.len();
+    let mut jac = vec![0.0; 2 * np];
+    let pt = [Dual::<PARAM_CHUNK>::cst(p[0]), Dual::cst(p[1])];
+    let mut start = 0;
+    while start < np {
+        let params: Vec<Dual<PARAM_CHUNK>> = base
+            .iter()
+            .enumerate()
+            .map(|(i, &v)| {
+                if i >= start && i < start + PARAM_CHUNK {
+                    Dual::var(v, i - start)
+                } else {
+                    Dual::cst(v)
+                }
+            })
+            .collect();
+        let out = m.map(&params, pt);
+        let end = (start + PARAM_CHUNK).min(np);
+        jac[start..end].copy_from_slice(&out[0].eps[..end - start]);
+        jac[np + start..np + end].copy_from_slice(&out[1].eps[..end - start]);
+        start += PARAM_CHUNK;
+    }
+    jac
+}

@@ -1,0 +1,3 @@
+//! One file per model family; each is listed once in [`crate::registry::REGISTRY`].
+
+pub mod brown;

@@ -1,0 +1,146 @@
+//! The list of models. Adding a model is one file in `models/` and one line in `REGISTRY`.
+
+use crate::batch::{self, Frame};
+use crate::domain;
+use crate::invert::{InverseOptions, PointInfo};
+use crate::model::{Direction, Example, Layout, Model, ModelError, ParamSpec};
+use crate::models::brown::Brown;
+
+/// Every registered model.
+pub static REGISTRY: &[ModelEntry] = &[ModelEntry::of::<Brown>()];
+
+/// Builds a model from its direction, layout and parameter values.
+pub type BuildFn = fn(Direction, &Layout, Vec<f64>) -> Result<Box<dyn DynModel>, ModelError>;
+
+/// One registry line: a model's name, summary, layout groups, constructor and examples.
+pub struct ModelEntry {
+    pub name: &'static str,
+    pub summary: &'static str,
+    pub layout_keys: &'static [&'static str],
+    pub build: BuildFn,
+    pub examples: fn() -> Vec<Example>,
+}
+
+impl ModelEntry {
+    pub const fn of<M: Model>() -> Self {
+        ModelEntry {
+            name: M::NAME,
+            summary: M::SUMMARY,
+            layout_keys: M::LAYOUT_KEYS,
+            build: build_erased::<M>,
+            examples: M::examples,
+        }
+    }
+}
+
+fn build_erased<M: Model>(d: Direction, l: &Layout, p: Vec<f64>) -> Result<Box<dyn DynModel>, ModelError> {
+    Ok(Box::new(Erased(M::from_layout(d, l, p)?)))
+}
+
+/// Finds a registry entry by name.
+pub fn entry(name: &str) -> Result<&'static ModelEntry, ModelError> {
+    REGISTRY.iter().find(|e| e.name == name).ok_or_else(|| {
+        let names: Vec<&str> = REGISTRY.iter().map(|e| e.name).collect();
+        ModelError(format!("unknown model {name:?}; the registered models are {names:?}"))
+    })
+}
+
+/// Builds a registered model by name.
+pub fn build(
+    name: &str,
+    direction: Direction,
+    layout: &Layout,
+    params: Vec<f64>,
+) -> Result<Box<dyn DynModel>, ModelError> {
+    (entry(name)?.build)(direction, layout, params)
+}
+
+/// A model behind a pointer: what the bindings and the registry hand around. Each method
+/// runs the model's monomorphized kernel, so dispatch happens once per batch, not per point.
+pub trait DynModel: Send + Sync {
+    fn name(&self) -> &'static str;
+    fn direction(&self) -> Direction;
+    fn layout(&self) -> Layout;
+    fn param_specs(&self) -> Vec<ParamSpec>;
+    fn params(&self) -> &[f64];
+    /// The radius of the largest origin-centred disk on which the direct map is locally
+    /// invertible (its Jacobian determinant stays positive); `inf` when it never folds.
+    fn invertible_radius(&self) -> f64;
+    /// The direct map over a flat `[x0, y0, x1, y1, …]` buffer.
+    fn direct(&self, pts: &[f64], out: &mut [f64], threads: usize) {
+        self.direct_in(pts, out, &Frame::default(), threads)
+    }
+    /// The direct map between the coordinate changes of `frame`.
+    fn direct_in(&self, pts: &[f64], out: &mut [f64], frame: &Frame, threads: usize);
+    /// The inverse map, with per-point flags.
+    fn inverse(&self, pts: &[f64], out: &mut [f64], info: &mut [PointInfo], opts: &InverseOptions, threads: usize) {
+        self.inverse_in(pts, out, info, opts, &Frame::default(), threads)
+    }
+    /// The inverse map between the coordinate changes of `frame`.
+    fn inverse_in(
+        &self,
+        pts: &[f64],
+        out: &mut [f64],
+        info: &mut [PointInfo],
+        opts: &InverseOptions,
+        frame: &Frame,
+        threads: usize,
+    );
+    /// The 2×2 point Jacobian of the direct map, row-major, four values per point.
+    fn jacobian_point(&self, pts: &[f64], out: &mut [f64], threads: usize);
+    /// The point Jacobian by dual numbers even where the model has an analytic override:
+    /// the reference the test suite holds the override to.
+    fn jacobian_point_dual(&self, pts: &[f64], out: &mut [f64]);
+    /// The 2×P parameter Jacobian of the direct map, row-major, 2P values per point.
+    fn jacobian_params(&self, pts: &[f64], out: &mut [f64], threads: usize);
+}
+
+struct Erased<M>(M);
+
+impl<M: Model> DynModel for Erased<M> {
+    fn name(&self) -> &'static str {
+        M::NAME
+    }
+    fn direction(&self) -> Direction {
+        self.0.direction()
+    }
+    fn layout(&self) -> Layout {
+        self.0.layout()
+    }
+    fn param_specs(&self) -> Vec<ParamSpec> {
+        self.0.param_specs()
+    }
+    fn params(&self) -> &[f64] {
+        self.0.params()
+    }
+    fn invertible_radius(&self) -> f64 {
+        domain::invertible_radius(&self.0)
+    }
+    fn direct_in(&self, pts: &[f64], out: &mut [f64], frame: &Frame, threads: usize) {
+        batch::direct_in(&self.0, pts, out, frame, threads)
+    }
+    fn inverse_in(
+        &self,
+        pts: &[f64],
+        out: &mut [f64],
+        info: &mut [PointInfo],
+        opts: &InverseOptions,
+        frame: &Frame,
+        threads: usize,
+    ) {
+        batch::inverse_in(&self.0, pts, out, info, opts, frame, threads)
+    }
+    fn jacobian_point(&self, pts: &[f64], out: &mut [f64], threads: usize) {
+        batch::jacobian_point(&self.0, pts, out, threads)
+    }
+    fn jacobian_params(&self, pts: &[f64], out: &mut [f64], threads: usize) {
+        batch::jacobian_params(&self.0, pts, out, threads)
+    }
+    fn jacobian_point_dual(&self, pts: &[f64], out: &mut [f64]) {
+        let dp = crate::model::lift::<2>(self.0.params());
+        for (p, o) in pts.chunks_exact(2).zip(out.chunks_exact_mut(4)) {
+            let (_, j) = crate::model::dual_jacobian(&self.0, &dp, [p[0], p[1]]);
+            o.copy_from_slice(&[j[0][0], j[0][1], j[1][0], j[1][1]]);
+        }
+    }
+}

@@ -1,0 +1,209 @@
+//! Python bindings of lensdist-core: thin wrappers that check buffers, release the GIL and
+//! hand NumPy arrays back. The Python package `lensdist` holds the user-facing API.
+
+use lensdist_core::batch::{Affine, Frame};
+use lensdist_core::{Direction, DynModel, InverseOptions, Layout, PointInfo, REGISTRY};
+use numpy::{PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray2, PyUntypedArrayMethods};
+use pyo3::exceptions::PyValueError;
+use pyo3::prelude::*;
+use std::collections::BTreeMap;
+
+type Built = Box<dyn DynModel>;
+
+fn build(name: &str, direction: &str, layout: BTreeMap<String, usize>, params: Vec<f64>) -> PyResult<Built> {
+    let direction = Direction::parse(direction).map_err(|e| PyValueError::new_err(e.0))?;
+    lensdist_core::build(name, direction, &Layout(layout), params).map_err(|e| PyValueError::new_err(e.0))
+}
+
+fn points<'a>(pts: &'a PyReadonlyArray2<'_, f64>) -> PyResult<&'a [f64]> {
+    let shape = pts.shape();
+    if shape[1] != 2 {
+        return Err(PyValueError::new_err(format!(
+            "expected points of shape (N, 2), got (N, {})",
+            shape[1]
+        )));
+    }
+    pts.as_slice()
+        .map_err(|_| PyValueError::new_err("expected a C-contiguous (N, 2) float64 array"))
+}
+
+/// `[(name, summary, layout_keys)]` for every registered model.
+#[pyfunction]
+fn models() -> Vec<(String, String, Vec<String>)> {
+    REGISTRY
+        .iter()
+        .map(|e| {
+            (
+                e.name.to_string(),
+                e.summary.to_string(),
+                e.layout_keys.iter().map(|s| s.to_string()).collect(),
+            )
+        })
+        .collect()
+}
+
+/// Validates a model and returns its `[(param, unit)]`.
+#[pyfunction]
+fn describe(
+    name: &str,
+    direction: &str,
+    layout: BTreeMap<String, usize>,
+    params: Vec<f64>,
+) -> PyResult<Vec<(String, String)>> {
+    let m = build(name, direction, layout, params)?;
+    Ok(m.param_specs().into_iter().map(|s| (s.name, s.unit)).collect())
+}
+
+/// The radius of the invertible disk of the model's direct map (`inf`: it never folds).
+#[pyfunction]
+fn invertible_radius(
+    py: Python<'_>,
+    name: &str,
+    direction: &str,
+    layout: BTreeMap<String, usize>,
+    params: Vec<f64>,
+) -> PyResult<f64> {
+    let m = build(name, direction, layout, params)?;
+    Ok(py.detach(|| m.invertible_radius()))
+}
+
+fn frame(pre: Option<[f64; 6]>, post: Option<[f64; 6]>) -> Frame {
+    Frame {
+        pre: pre.map(Affine).unwrap_or_default(),
+        post: post.map(Affine).unwrap_or_default(),
+    }
+}
+
+/// The direct map of `(N, 2)` points, between optional affine maps `pre` and `post`.
+#[pyfunction]
+#[pyo3(signature = (name, direction, layout, params, pts, threads, pre=None, post=None))]
+#[allow(clippy::too_many_arguments)]
+fn direct<'py>(
+    py: Python<'py>,
+    name: &str,
+    direction: &str,
+    layout: BTreeMap<String, usize>,
+    params: Vec<f64>,
+    pts: PyReadonlyArray2<'py, f64>,
+    threads: usize,
+    pre: Option<[f64; 6]>,
+    post: Option<[f64; 6]>,
+) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    let m = build(name, direction, layout, params)?;
+    let src = points(&pts)?;
+    let n = src.len() / 2;
+    let fr = frame(pre, post);
+    let out = py.detach(|| {
+        let mut out = vec![0.0; src.len()];
+        m.direct_in(src, &mut out, &fr, threads);
+        out
+    });
+    PyArray1::from_vec(py, out).reshape([n, 2])
+}
+
+/// The inverse map of `(N, 2)` points: `(points, status, iterations, residual)`; the three
+/// flag arrays are empty unless `with_info` (gathering them is a pass over memory).
+#[pyfunction]
+#[pyo3(signature = (name, direction, layout, params, pts, threads, domain_radius, max_iterations, pre=None, post=None, with_info=true))]
+#[allow(clippy::too_many_arguments, clippy::type_complexity)]
+fn inverse<'py>(
+    py: Python<'py>,
+    name: &str,
+    direction: &str,
+    layout: BTreeMap<String, usize>,
+    params: Vec<f64>,
+    pts: PyReadonlyArray2<'py, f64>,
+    threads: usize,
+    domain_radius: f64,
+    max_iterations: u32,
+    pre: Option<[f64; 6]>,
+    post: Option<[f64; 6]>,
+    with_info: bool,
+) -> PyResult<(
+    Bound<'py, PyArray2<f64>>,
+    Bound<'py, PyArray1<u8>>,
+    Bound<'py, PyArray1<u32>>,
+    Bound<'py, PyArray1<f64>>,
+)> {
+    let m = build(name, direction, layout, params)?;
+    let src = points(&pts)?;
+    let n = src.len() / 2;
+    let fr = frame(pre, post);
+    let (out, status, iterations, residual) = py.detach(|| {
+        let radius = if domain_radius.is_nan() {
+            m.invertible_radius()
+        } else {
+            domain_radius
+        };
+        let opts = InverseOptions {
+            max_iterations,
+            domain_radius: radius,
+        };
+        let mut out = vec![0.0; src.len()];
+        let mut info = vec![PointInfo::default(); n];
+        m.inverse_in(src, &mut out, &mut info, &opts, &fr, threads);
+        if !with_info {
+            info = Vec::new();
+        }
+        let status: Vec<u8> = info.iter().map(|i| i.status as u8).collect();
+        let iterations: Vec<u32> = info.iter().map(|i| i.iterations).collect();
+        let residual: Vec<f64> = info.iter().map(|i| i.residual).collect();
+        (out, status, iterations, residual)
+    });
+    Ok((
+        PyArray1::from_vec(py, out).reshape([n, 2])?,
+        PyArray1::from_vec(py, status),
+        PyArray1::from_vec(py, iterations),
+        PyArray1::from_vec(py, residual),
+    ))
+}
+
+/// Jacobians of the direct map: `(N, 2, 2)` with respect to the point (`wrt="point"`) or
+/// `(N, 2, P)` with respect to the parameters (`wrt="params"`).
+#[pyfunction]
+#[pyo3(signature = (name, direction, layout, params, pts, wrt, threads))]
+#[allow(clippy::too_many_arguments)]
+fn jacobian<'py>(
+    py: Python<'py>,
+    name: &str,
+    direction: &str,
+    layout: BTreeMap<String, usize>,
+    params: Vec<f64>,
+    pts: PyReadonlyArray2<'py, f64>,
+    wrt: &str,
+    threads: usize,
+) -> PyResult<Bound<'py, PyArray1<f64>>> {
+    let m = build(name, direction, layout, params)?;
+    let src = points(&pts)?;
+    let n = src.len() / 2;
+    let per_point = match wrt {
+        "point" => 4,
+        "params" => 2 * m.params().len(),
+        other => {
+            return Err(PyValueError::new_err(format!(
+                "wrt must be \"point\" or \"params\", got {other:?}"
+            )))
+        }
+    };
+    let out = py.detach(|| {
+        let mut out = vec![0.0; n * per_point];
+        if per_point == 4 {
+            m.jacobian_point(src, &mut out, threads);
+        } else {
+            m.jacobian_params(src, &mut out, threads);
+        }
+        out
+    });
+    Ok(PyArray1::from_vec(py, out))
+}
+
+#[pymodule]
+fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_function(wrap_pyfunction!(models, m)?)?;
+    m.add_function(wrap_pyfunction!(describe, m)?)?;
+    m.add_function(wrap_pyfunction!(invertible_radius, m)?)?;
+    m.add_function(wrap_pyfunction!(direct, m)?)?;
+    m.add_function(wrap_pyfunction!(inverse, m)?)?;
+    m.add_function(wrap_pyfunction!(jacobian, m)?)?;
+    Ok(())
+}

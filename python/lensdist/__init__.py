@@ -1,0 +1,33 @@
+"""lensdist: camera lens distortion models, exact inverses and fast batch (un)distortion.
+
+>>> import lensdist as ld
+>>> m = ld.Brown.from_opencv([-0.266373, -0.038589, 0.001783, -0.000281, 0.238392])
+>>> xy_u, info = m.undistort(m.distort([[0.3, -0.2]]), return_info=True)
+"""
+
+from __future__ import annotations
+
+from . import _core
+from ._model import Model
+from .brown import Brown
+from .camera import distort_pixels, undistort_pixels
+from .info import PointInfo, Status
+
+__version__ = "0.1.0"
+
+
+def models() -> list[str]:
+    """Names of the registered models."""
+    return [name for name, _, _ in _core.models()]
+
+
+__all__ = [
+    "Brown",
+    "Model",
+    "PointInfo",
+    "Status",
+    "__version__",
+    "distort_pixels",
+    "models",
+    "undistort_pixels",
+]

@@ -1,0 +1,191 @@
+"""What every model shares: evaluation, inversion, Jacobians and the invertible domain,
+all run by the Rust core from the model's registry name, layout and parameter vector."""
+
+from __future__ import annotations
+
+from functools import cached_property
+from typing import Any, ClassVar, Literal, overload
+
+import numpy as np
+from numpy.typing import NDArray
+
+from . import _core
+from ._arrays import Points, as_points, resolve_threads
+from .info import PointInfo, Status
+
+DIRECTIONS = ("distortion", "correction")
+Affine = tuple[float, float, float, float, float, float]
+
+#: Newton steps allowed per point; inside the domain it needs 3 to 6.
+DEFAULT_MAX_ITERATIONS = 100
+
+
+def check_direction(direction: str) -> str:
+    if direction not in DIRECTIONS:
+        raise ValueError(f'direction must be "distortion" or "correction", got {direction!r}')
+    return direction
+
+
+class Model:
+    """Base of the model dataclasses.
+
+    A *distortion* model's own formula maps ideal → distorted points (OpenCV, Metashape,
+    COLMAP); a *correction* model's maps distorted → ideal (PhotoModeler). ``distort`` and
+    ``undistort`` pick the formula or its exact inverse accordingly.
+    """
+
+    registry_name: ClassVar[str]
+    direction: str
+
+    # Subclasses provide these two.
+    def layout(self) -> dict[str, int]:
+        raise NotImplementedError
+
+    @property
+    def params(self) -> NDArray[np.float64]:
+        raise NotImplementedError
+
+    def _spec(self) -> tuple[str, str, dict[str, int], list[float]]:
+        return (self.registry_name, self.direction, self.layout(), [float(v) for v in self.params])
+
+    def _validate(self) -> None:
+        # The core checks the layout; its message names the group at fault.
+        try:
+            object.__setattr__(self, "_param_specs", tuple(_core.describe(*self._spec())))
+        except ValueError as e:
+            raise ValueError(f"{type(self).__name__}: {e}") from None
+
+    @property
+    def param_names(self) -> tuple[str, ...]:
+        """Names of ``params``, in order."""
+        return tuple(n for n, _ in self._param_specs_cached)
+
+    @property
+    def param_units(self) -> tuple[str, ...]:
+        """Units of ``params``, with L the unit of the coordinates (normalized, mm, px)."""
+        return tuple(u for _, u in self._param_specs_cached)
+
+    @property
+    def _param_specs_cached(self) -> tuple[tuple[str, str], ...]:
+        specs: tuple[tuple[str, str], ...] = self.__dict__["_param_specs"]
+        return specs
+
+    @cached_property
+    def invertible_radius(self) -> float:
+        """Radius of the largest centred disk on which the model's own formula is
+        invertible (its Jacobian determinant stays positive), in the model's units; past it
+        lies the fold. ``inf`` when it never folds."""
+        return float(_core.invertible_radius(*self._spec()))
+
+    # --- maps -----------------------------------------------------------------------------
+
+    @overload
+    def direct(
+        self, xy: Any, *, return_info: Literal[False] = ..., threads: int | None = ...
+    ) -> Points: ...
+    @overload
+    def direct(
+        self, xy: Any, *, return_info: Literal[True], threads: int | None = ...
+    ) -> tuple[Points, PointInfo]: ...
+    def direct(
+        self, xy: Any, *, return_info: bool = False, threads: int | None = None
+    ) -> Points | tuple[Points, PointInfo]:
+        """The model's own formula applied to ``(..., 2)`` points."""
+        return self._map(xy, inverse=False, return_info=return_info, threads=threads)
+
+    @overload
+    def inverse(
+        self, xy: Any, *, return_info: Literal[False] = ..., threads: int | None = ...
+    ) -> Points: ...
+    @overload
+    def inverse(
+        self, xy: Any, *, return_info: Literal[True], threads: int | None = ...
+    ) -> tuple[Points, PointInfo]: ...
+    def inverse(
+        self, xy: Any, *, return_info: bool = False, threads: int | None = None
+    ) -> Points | tuple[Points, PointInfo]:
+        """The exact inverse of the model's formula; NaN where there is no preimage inside
+        the invertible domain (see ``info``)."""
+        return self._map(xy, inverse=True, return_info=return_info, threads=threads)
+
+    @overload
+    def distort(
+        self, xy: Any, *, return_info: Literal[False] = ..., threads: int | None = ...
+    ) -> Points: ...
+    @overload
+    def distort(
+        self, xy: Any, *, return_info: Literal[True], threads: int | None = ...
+    ) -> tuple[Points, PointInfo]: ...
+    def distort(
+        self, xy: Any, *, return_info: bool = False, threads: int | None = None
+    ) -> Points | tuple[Points, PointInfo]:
+        """Ideal → distorted, ``(..., 2)`` float64 in the model's units (normalized
+        coordinates for OpenCV-style models)."""
+        inverse = self.direction == "correction"
+        return self._map(xy, inverse=inverse, return_info=return_info, threads=threads)
+
+    @overload
+    def undistort(
+        self, xy: Any, *, return_info: Literal[False] = ..., threads: int | None = ...
+    ) -> Points: ...
+    @overload
+    def undistort(
+        self, xy: Any, *, return_info: Literal[True], threads: int | None = ...
+    ) -> tuple[Points, PointInfo]: ...
+    def undistort(
+        self, xy: Any, *, return_info: bool = False, threads: int | None = None
+    ) -> Points | tuple[Points, PointInfo]:
+        """Distorted → ideal, ``(..., 2)`` float64; NaN where the point has no ideal
+        position inside the invertible domain."""
+        inverse = self.direction == "distortion"
+        return self._map(xy, inverse=inverse, return_info=return_info, threads=threads)
+
+    def jacobian(self, xy: Any, wrt: str = "point", threads: int | None = None) -> Points:
+        """Jacobian of the model's own formula: ``(..., 2, 2)`` with respect to the point
+        (``wrt="point"``) or ``(..., 2, P)`` with respect to ``params`` (``wrt="params"``)."""
+        flat, shape = as_points(xy)
+        out = _core.jacobian(*self._spec(), flat, wrt, resolve_threads(threads))
+        cols = 2 if wrt == "point" else len(self.params)
+        return np.asarray(out).reshape((*shape[:-1], 2, cols))
+
+    def _map(
+        self,
+        xy: Any,
+        *,
+        inverse: bool,
+        return_info: bool,
+        threads: int | None,
+        pre: Affine | None = None,
+        post: Affine | None = None,
+        what: str = "xy",
+        max_iterations: int = DEFAULT_MAX_ITERATIONS,
+    ) -> Points | tuple[Points, PointInfo]:
+        flat, shape = as_points(xy, what)
+        nthreads = resolve_threads(threads)
+        lead = shape[:-1]
+        if inverse:
+            out, status, iterations, residual = _core.inverse(
+                *self._spec(),
+                flat,
+                nthreads,
+                self.invertible_radius,
+                max_iterations,
+                pre,
+                post,
+                return_info,
+            )
+        else:
+            out = _core.direct(*self._spec(), flat, nthreads, pre, post)
+            finite = np.isfinite(flat).all(axis=1)
+            status = np.where(finite, Status.CONVERGED, Status.NON_FINITE).astype(np.uint8)
+            iterations = np.zeros(len(flat), np.uint32)
+            residual = np.where(finite, 0.0, np.nan)
+        result = np.asarray(out).reshape(shape)
+        if not return_info:
+            return result
+        info = PointInfo(
+            status=np.asarray(status).reshape(lead),
+            iterations=np.asarray(iterations).reshape(lead),
+            residual=np.asarray(residual).reshape(lead),
+        )
+        return result, info

@@ -1,0 +1,71 @@
+"""Points in pixels: through a pinhole camera matrix K = [[fx, s, cx], [0, fy, cy], [0, 0, 1]]
+to the normalized coordinates models work in, and back (OpenCV's convention: pixel centres
+at integer coordinates)."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from ._arrays import Points, as_camera_matrix
+from ._model import Affine, Model
+from .info import PointInfo
+
+
+def _to_normalized(K: np.ndarray) -> Affine:
+    inv = np.linalg.inv(K)
+    return (inv[0, 0], inv[0, 1], inv[0, 2], inv[1, 0], inv[1, 1], inv[1, 2])
+
+
+def _to_pixels(K: np.ndarray) -> Affine:
+    return (K[0, 0], K[0, 1], K[0, 2], K[1, 0], K[1, 1], K[1, 2])
+
+
+def undistort_pixels(
+    uv: Any,
+    K: Any,
+    model: Model,
+    new_K: Any = None,
+    *,
+    return_info: bool = False,
+    threads: int | None = None,
+) -> Points | tuple[Points, PointInfo]:
+    """Distorted pixels → ideal pixels: normalize through ``K``, undistort, project
+    through ``new_K`` (``K`` when omitted). Like ``cv2.undistortPoints(uv, K, D, P=new_K)``,
+    but exact, with NaN and a flag where there is no ideal point."""
+    k = as_camera_matrix(K, "K")
+    p = k if new_K is None else as_camera_matrix(new_K, "new_K")
+    return model._map(
+        uv,
+        inverse=model.direction == "distortion",
+        return_info=return_info,
+        threads=threads,
+        pre=_to_normalized(k),
+        post=_to_pixels(p),
+        what="uv",
+    )
+
+
+def distort_pixels(
+    uv: Any,
+    K: Any,
+    model: Model,
+    new_K: Any = None,
+    *,
+    return_info: bool = False,
+    threads: int | None = None,
+) -> Points | tuple[Points, PointInfo]:
+    """Ideal pixels (of ``new_K``, ``K`` when omitted) → distorted pixels of ``K``: the
+    inverse of :func:`undistort_pixels`."""
+    k = as_camera_matrix(K, "K")
+    p = k if new_K is None else as_camera_matrix(new_K, "new_K")
+    return model._map(
+        uv,
+        inverse=model.direction == "correction",
+        return_info=return_info,
+        threads=threads,
+        pre=_to_normalized(p),
+        post=_to_pixels(k),
+        what="uv",
+    )
