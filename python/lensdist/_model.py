@@ -3,6 +3,8 @@ all run by the Rust core from the model's registry name, layout and parameter ve
 
 from __future__ import annotations
 
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
 from functools import cached_property
 from typing import Any, ClassVar, Literal, overload
 
@@ -10,7 +12,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from . import _core
-from ._arrays import Points, as_points, resolve_threads
+from ._arrays import Points, as_coeffs, as_points, resolve_threads
 from .info import PointInfo, Status
 
 DIRECTIONS = ("distortion", "correction")
@@ -189,3 +191,35 @@ class Model:
             residual=np.asarray(residual).reshape(lead),
         )
         return result, info
+
+
+@dataclass(frozen=True)
+class RegistryModel(Model):
+    """Any registered model from its registry name, layout and flat parameter vector —
+    what the generic test suite and conversions use when no named dataclass is needed."""
+
+    name: str
+    layout_counts: Mapping[str, int]
+    values: Sequence[float]
+    direction: str = "distortion"
+    _param_specs: Any = field(default=None, init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "layout_counts", dict(self.layout_counts))
+        object.__setattr__(self, "values", as_coeffs(self.values, f"{self.name} params"))
+        check_direction(self.direction)
+        self._validate()
+
+    @property
+    def registry_name(self) -> str:  # type: ignore[override]
+        return self.name
+
+    def layout(self) -> dict[str, int]:
+        return dict(self.layout_counts)
+
+    @property
+    def params(self) -> NDArray[np.float64]:
+        return np.array(self.values, np.float64)
+
+    def __hash__(self) -> int:
+        return hash((self.name, tuple(sorted(self.layout_counts.items())), self.values))

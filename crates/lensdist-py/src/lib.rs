@@ -42,6 +42,26 @@ fn models() -> Vec<(String, String, Vec<String>)> {
         .collect()
 }
 
+/// One model's example parameter sets, as the shared test suite uses them:
+/// `[(label, direction, layout, params, radius)]`.
+#[pyfunction]
+#[allow(clippy::type_complexity)]
+fn examples(name: &str) -> PyResult<Vec<(String, String, BTreeMap<String, usize>, Vec<f64>, f64)>> {
+    let entry = lensdist_core::registry::entry(name).map_err(|e| PyValueError::new_err(e.0))?;
+    Ok((entry.examples)()
+        .into_iter()
+        .map(|e| {
+            (
+                e.label.to_string(),
+                e.direction.as_str().to_string(),
+                e.layout.0,
+                e.params,
+                e.radius,
+            )
+        })
+        .collect())
+}
+
 /// Validates a model and returns its `[(param, unit)]`.
 #[pyfunction]
 fn describe(
@@ -201,6 +221,7 @@ fn jacobian<'py>(
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(models, m)?)?;
     m.add_function(wrap_pyfunction!(describe, m)?)?;
+    m.add_function(wrap_pyfunction!(examples, m)?)?;
     m.add_function(wrap_pyfunction!(invertible_radius, m)?)?;
     m.add_function(wrap_pyfunction!(direct, m)?)?;
     m.add_function(wrap_pyfunction!(inverse, m)?)?;

@@ -464,12 +464,23 @@ fn examples() -> Vec<Example> {
         ),
         ex("pincushion-k1", Distortion, l(1, 0, 0, 0, 0), &[0.05], 1.5),
         ex("barrel-k1-folds", Distortion, l(1, 0, 0, 0, 0), &[-0.3], 1.0),
-        // A wide-angle 8-coefficient rational fit in OpenCV's layout.
+        // A real 8-coefficient rational camera: an Azure Kinect colour camera's factory
+        // calibration (ROS camera_info, rational_polynomial, 1280×720, fx ≈ 611.9), whose
+        // frame corner is at r ≈ 1.2.
         ex(
-            "rational-8",
+            "kinect-rational-8",
             Distortion,
             l(3, 3, 2, 0, 0),
-            &[2.3, 1.1, 0.05, 2.65, 1.9, 0.4, 1.2e-3, -8e-4],
+            &[
+                0.5463702082633972,
+                -2.601414203643799,
+                1.4684650897979736,
+                0.42450839281082153,
+                -2.430366039276123,
+                1.4001946449279785,
+                0.0008451102185063064,
+                -0.0003721700340975076,
+            ],
             1.2,
         ),
         ex(

@@ -1,0 +1,177 @@
+"""The ``lensdist`` command line: one subcommand per task."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Sequence
+
+import numpy as np
+
+from . import __version__
+from ._model import DIRECTIONS
+from .brown import Brown
+from .camera import distort_pixels, undistort_pixels
+from .pointio import FORMATS, PointFileError, output_format, read_points, write_points
+
+
+class CliError(Exception):
+    pass
+
+
+def _camera_matrix(values: Sequence[float] | None, flag: str) -> np.ndarray | None:
+    if values is None:
+        return None
+    v = list(values)
+    if len(v) == 4:
+        fx, fy, cx, cy = v
+        return np.array([[fx, 0.0, cx], [0.0, fy, cy], [0.0, 0.0, 1.0]])
+    if len(v) == 9:
+        return np.array(v, np.float64).reshape(3, 3)
+    raise CliError(f"{flag} takes 4 values (fx fy cx cy) or 9 (row-major 3×3), got {len(v)}")
+
+
+def _model_from_args(a: argparse.Namespace) -> Brown:
+    pieces = (a.k, a.p, a.denominator, a.s, a.tilt)
+    if a.opencv is not None:
+        if any(x is not None for x in pieces):
+            raise CliError("give either --opencv or --k/--p/--denominator/--s/--tilt, not both")
+        return Brown.from_opencv(a.opencv, direction=a.direction)
+    if all(x is None for x in pieces):
+        raise CliError("no model: give --opencv k1 k2 p1 p2 [k3 ...] or --k ... [--p p1 p2]")
+    return Brown(
+        k=a.k or (),
+        p=a.p or (),
+        denominator=a.denominator or (),
+        s=a.s or (),
+        tilt=a.tilt or (),
+        direction=a.direction,
+    )
+
+
+def _add_model_args(p: argparse.ArgumentParser) -> None:
+    g = p.add_argument_group("model (Brown–Conrady, OpenCV's term order)")
+    g.add_argument(
+        "--opencv",
+        nargs="+",
+        type=float,
+        metavar="C",
+        help="OpenCV's 4, 5, 8, 12 or 14 coefficients: "
+        "k1 k2 p1 p2 [k3 [k4 k5 k6 [s1..s4 [tx ty]]]]",
+    )
+    g.add_argument("--k", nargs="+", type=float, metavar="K", help="radial k1 k2 ... (any number)")
+    g.add_argument("--p", nargs="+", type=float, metavar="P", help="decentering p1 p2 [p3 p4]")
+    g.add_argument(
+        "--denominator", nargs="+", type=float, metavar="D", help="rational terms (OpenCV k4 k5 k6)"
+    )
+    g.add_argument("--s", nargs=4, type=float, metavar="S", help="thin prism s1 s2 s3 s4")
+    g.add_argument("--tilt", nargs=2, type=float, metavar="T", help="tilt tx ty (radians)")
+    g.add_argument(
+        "--direction",
+        choices=DIRECTIONS,
+        default="distortion",
+        help="the model's own formula maps ideal→distorted (distortion: OpenCV, Metashape, "
+        "COLMAP) or distorted→ideal (correction: PhotoModeler); default distortion",
+    )
+
+
+def _add_points_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "input",
+        help="points: CSV (columns x,y or u,v, header optional), .npy of shape (N, 2), "
+        "or - for CSV on stdin",
+    )
+    p.add_argument("-o", "--output", help="output file (.csv, .npy, .json); stdout CSV if omitted")
+    p.add_argument("--format", choices=FORMATS, help="output format (default: from the extension)")
+    p.add_argument(
+        "--K",
+        nargs="+",
+        type=float,
+        metavar="V",
+        help="input in pixels through this camera matrix: fx fy cx cy, or 9 row-major values; "
+        "without it points are normalized coordinates",
+    )
+    p.add_argument(
+        "--new-K",
+        nargs="+",
+        type=float,
+        metavar="V",
+        help="camera matrix of the ideal pixels (default: --K)",
+    )
+    p.add_argument("--threads", type=int, help="threads (default: all cores)")
+    p.add_argument(
+        "--strict", action="store_true", help="exit with status 3 if any point has no result"
+    )
+    _add_model_args(p)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="lensdist",
+        description="Camera lens distortion: exact, flagged, fast.",
+    )
+    parser.add_argument("--version", action="version", version=f"lensdist {__version__}")
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    d = sub.add_parser(
+        "distort-points",
+        help="ideal → distorted points",
+        description="Map ideal points to distorted ones. Per-point flags say which points "
+        "could not be mapped (NaN in the output).",
+    )
+    _add_points_args(d)
+    u = sub.add_parser(
+        "undistort-points",
+        help="distorted → ideal points (exact inverse, flagged)",
+        description="Map distorted points to ideal ones with the exact inverse. Points with no "
+        "ideal position inside the model's invertible domain come out NaN and flagged.",
+    )
+    _add_points_args(u)
+    return parser
+
+
+def _run_points(a: argparse.Namespace, undistort: bool) -> int:
+    model = _model_from_args(a)
+    pts = read_points(a.input)
+    K = _camera_matrix(a.K, "--K")
+    new_K = _camera_matrix(a.new_K, "--new-K")
+    if new_K is not None and K is None:
+        raise CliError("--new-K needs --K")
+    if K is None:
+        fn = model.undistort if undistort else model.distort
+        out, info = fn(pts, return_info=True, threads=a.threads)
+    else:
+        pfn = undistort_pixels if undistort else distort_pixels
+        out, info = pfn(pts, K, model, new_K, return_info=True, threads=a.threads)
+    fmt = output_format(a.output, a.format)
+    meta = {
+        "command": a.command,
+        "model": {
+            "family": "brown",
+            "direction": model.direction,
+            "params": dict(zip(model.param_names, model.params.tolist(), strict=True)),
+            "invertible_radius": (
+                model.invertible_radius if np.isfinite(model.invertible_radius) else None
+            ),
+        },
+        "units": "pixels" if K is not None else "normalized",
+    }
+    write_points(a.output, fmt, out, info, meta)
+    print(info.summary(), file=sys.stderr)
+    return 3 if (a.strict and info.n_failed) else 0
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = build_parser()
+    a = parser.parse_args(argv)
+    try:
+        if a.command in ("distort-points", "undistort-points"):
+            return _run_points(a, undistort=a.command == "undistort-points")
+    except (CliError, PointFileError, ValueError) as e:
+        print(f"lensdist {a.command}: error: {e}", file=sys.stderr)
+        return 2
+    parser.error(f"unknown command {a.command}")
+    return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())
