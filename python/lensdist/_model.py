@@ -178,13 +178,14 @@ class Model:
             )
         else:
             out = _core.direct(*self._spec(), flat, nthreads, pre, post)
+        result = np.asarray(out).reshape(shape)
+        if not return_info:
+            return result
+        if not inverse:
             finite = np.isfinite(flat).all(axis=1)
             status = np.where(finite, Status.CONVERGED, Status.NON_FINITE).astype(np.uint8)
             iterations = np.zeros(len(flat), np.uint32)
             residual = np.where(finite, 0.0, np.nan)
-        result = np.asarray(out).reshape(shape)
-        if not return_info:
-            return result
         info = PointInfo(
             status=np.asarray(status).reshape(lead),
             iterations=np.asarray(iterations).reshape(lead),

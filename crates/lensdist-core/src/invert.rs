@@ -201,12 +201,11 @@ pub fn invert_block<M: Model>(
         qy.0[l] = q[l][1];
     }
     let (mut x, mut y) = m.inverse_start_lanes(qx, qy);
-    let mut rx = qx;
-    let mut ry = qy;
-    let mut det = qx;
-    let mut dx = qx;
-    let mut dy = qy;
-    for step in 0..=BLOCK_STEPS {
+    let (mut rx, mut ry, mut det, mut dx, mut dy);
+    // (1 + |q|)² ≥ 1 + |q|²: a slightly stricter test than `invert_point`'s, with no sqrt.
+    let tol2 = (qx * qx + qy * qy + 1.0) * (RESIDUAL_TOL * RESIDUAL_TOL);
+    let mut steps = 0;
+    loop {
         let (f, j) = m.map_with_jacobian_lanes(dp, x, y);
         rx = f[0] - qx;
         ry = f[1] - qy;
@@ -214,24 +213,31 @@ pub fn invert_block<M: Model>(
         let inv = det.recip();
         dx = (j[0][1] * ry - j[1][1] * rx) * inv;
         dy = (j[1][0] * rx - j[0][0] * ry) * inv;
-        if step < BLOCK_STEPS {
-            x = x + dx;
-            y = y + dy;
+        if steps == BLOCK_STEPS {
+            break;
         }
+        // Stop early once every lane is there: easy blocks save a whole evaluation.
+        if steps > 0 {
+            let rn2 = rx * rx + ry * ry;
+            if (0..BLOCK).all(|l| rn2.0[l] <= tol2.0[l]) {
+                break;
+            }
+        }
+        x = x + dx;
+        y = y + dy;
+        steps += 1;
     }
     let r2max = opts.domain_radius * opts.domain_radius;
     for l in 0..BLOCK {
         let rn2 = rx.0[l] * rx.0[l] + ry.0[l] * ry.0[l];
-        // (1 + |q|)² ≥ 1 + |q|²: a slightly stricter test than `invert_point`'s, no sqrt.
-        let tol2 = RESIDUAL_TOL * RESIDUAL_TOL * (1.0 + q[l][0] * q[l][0] + q[l][1] * q[l][1]);
         let xp = [x.0[l] + dx.0[l], y.0[l] + dy.0[l]];
         let inside = xp[0] * xp[0] + xp[1] * xp[1] < r2max && det.0[l] > 0.0;
         // NaN anywhere fails these comparisons and takes the careful path.
-        if rn2 <= tol2 && inside {
+        if rn2 <= tol2.0[l] && inside {
             out[l] = xp;
             info[l] = PointInfo {
                 status: Status::Converged,
-                iterations: BLOCK_STEPS,
+                iterations: steps,
                 residual: rn2.sqrt(),
             };
         } else {

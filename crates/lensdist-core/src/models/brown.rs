@@ -190,6 +190,30 @@ impl Brown {
         (f, j)
     }
 
+    /// The radial factor R(r²) of a block of points.
+    #[inline(always)]
+    fn radial_lanes(&self, x: Lanes<BLOCK>, y: Lanes<BLOCK>) -> Lanes<BLOCK> {
+        let [k, d, ..] = self.split(&self.params);
+        let r2 = x * x + y * y;
+        let mut f = poly1_with_derivative(k, r2).0;
+        if !d.is_empty() {
+            f = f / poly1_with_derivative(d, r2).0;
+        }
+        f
+    }
+
+    /// q / R(|q|²) per lane, for layouts without the analytic map.
+    fn safe_start_lanes(&self, x: Lanes<BLOCK>, y: Lanes<BLOCK>, r: Lanes<BLOCK>) -> (Lanes<BLOCK>, Lanes<BLOCK>) {
+        let (mut sx, mut sy) = (x, y);
+        for l in 0..BLOCK {
+            let rl = r.0[l];
+            let inv = if rl > 0.1 && rl.is_finite() { 1.0 / rl } else { 1.0 };
+            sx.0[l] *= inv;
+            sy.0[l] *= inv;
+        }
+        (sx, sy)
+    }
+
     /// The radial factor R(r²) in f64.
     fn radial_factor(&self, r2: f64) -> f64 {
         let [k, d, ..] = self.split(&self.params);
@@ -410,19 +434,24 @@ impl Model for Brown {
 
     #[inline(always)]
     fn inverse_start_lanes(&self, x: Lanes<BLOCK>, y: Lanes<BLOCK>) -> (Lanes<BLOCK>, Lanes<BLOCK>) {
-        let [k, d, ..] = self.split(&self.params);
-        let r2 = x * x + y * y;
-        let mut f = poly1_with_derivative(k, r2).0;
-        if !d.is_empty() {
-            f = f / poly1_with_derivative(d, r2).0;
-        }
-        let (mut sx, mut sy) = (x, y);
-        for l in 0..BLOCK {
-            let fl = f.0[l];
-            let ok = fl > 0.1 && fl.is_finite();
-            let inv = if ok { 1.0 / fl } else { 1.0 };
-            sx.0[l] *= inv;
-            sy.0[l] *= inv;
+        // Two steps of OpenCV's fixed point x ← x + (q − f(x)) / R(x): the first is
+        // q / R(q); the second takes the start close enough that two Newton steps reach
+        // round-off, which saves the block a Jacobian evaluation.
+        let mut sx = x;
+        let mut sy = y;
+        for _ in 0..2 {
+            let r = self.radial_lanes(sx, sy);
+            let (f, _) = if self.analytic_jacobian() {
+                self.jacobian_kdp(sx, sy)
+            } else {
+                return self.safe_start_lanes(x, y, r);
+            };
+            for l in 0..BLOCK {
+                let rl = r.0[l];
+                let inv = if rl > 0.1 && rl.is_finite() { 1.0 / rl } else { 1.0 };
+                sx.0[l] += (x.0[l] - f[0].0[l]) * inv;
+                sy.0[l] += (y.0[l] - f[1].0[l]) * inv;
+            }
         }
         (sx, sy)
     }

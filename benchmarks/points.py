@@ -1,0 +1,112 @@
+"""Point undistortion: lensdist against OpenCV, in one run.
+
+    python benchmarks/points.py [--points 1000000] [--repeat 5]
+
+1,000,000 distorted pixels spread uniformly over a 6000×4000 frame, for two real cameras
+scaled to that frame: OpenCV's sample camera (5 coefficients) and an Azure Kinect's
+rational model (8 coefficients). Timed in the same process: cv2.undistortPoints at its
+default (5 fixed-point iterations), cv2.undistortPoints to convergence (20 iterations, eps
+1e-9), lensdist on 1 thread and on all threads, and a plain copy of the same array (the
+memory-bound floor). The error of each is the round trip |distort(result) − input| in
+pixels, with lensdist's exact distort (equal to cv2.projectPoints to 1e-12).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import platform
+import time
+
+import cv2
+import numpy as np
+
+import lensdist as ld
+
+W, H = 6000, 4000
+CAMERAS = {
+    # OpenCV samples/data/left_intrinsics.yml, focal length scaled from 640 px to 6000 px.
+    "opencv-left-5": (
+        535.9157 * W / 640,
+        [-0.266373, -0.038589, 0.001783, -0.000281, 0.238392],
+    ),
+    # Azure Kinect colour camera (rational_polynomial), scaled from 1280 px to 6000 px.
+    "kinect-rational-8": (
+        611.9021606445312 * W / 1280,
+        [
+            0.5463702082633972,
+            -2.601414203643799,
+            0.0008451102185063064,
+            -0.0003721700340975076,
+            1.4684650897979736,
+            0.42450839281082153,
+            -2.430366039276123,
+            1.4001946449279785,
+        ],
+    ),
+}
+
+
+def best_of(fn, repeat):
+    best, out = float("inf"), None
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        out = fn()
+        best = min(best, time.perf_counter() - t0)
+    return best, out
+
+
+def run(n: int, repeat: int) -> None:
+    rng = np.random.default_rng(2026)
+    uv = np.column_stack([rng.uniform(0, W, n), rng.uniform(0, H, n)])
+    src = uv.reshape(-1, 1, 2)
+    print(
+        f"{n:,} points over {W}×{H}; best of {repeat}; {os.cpu_count()} cores; "
+        f"OpenCV {cv2.__version__}, lensdist {ld.__version__}, {platform.processor() or platform.machine()}"
+    )
+    for name, (f, D) in CAMERAS.items():
+        K = np.array([[f, 0, W / 2], [0, f, H / 2], [0, 0, 1.0]])
+        m = ld.Brown.from_opencv(D)
+        Dv = np.array(D)
+        conv = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 20, 1e-9)
+        rows = [
+            (
+                "cv2.undistortPoints default (5 it.)",
+                lambda: cv2.undistortPoints(src, K, Dv, P=K).reshape(-1, 2),
+            ),
+            (
+                "cv2.undistortPoints 20 it., eps 1e-9",
+                lambda: cv2.undistortPoints(src, K, Dv, P=K, criteria=conv).reshape(-1, 2),
+            ),
+            ("lensdist 1 thread", lambda: ld.undistort_pixels(uv, K, m, threads=1)),
+            (f"lensdist {os.cpu_count()} threads", lambda: ld.undistort_pixels(uv, K, m)),
+            ("copy of the array", lambda: uv.copy()),
+        ]
+        times, errs = [], []
+        for label, fn in rows:
+            t, out = best_of(fn, repeat)
+            times.append(t)
+            if label.startswith("copy"):
+                errs.append(float("nan"))
+            else:
+                back = ld.distort_pixels(out, K, m)
+                errs.append(float(np.nanmax(np.hypot(*(back - uv).T))))
+        _, info = ld.undistort_pixels(uv, K, m, return_info=True)
+        conv_t, dflt_t = times[1], times[0]
+        print(
+            f"\n{name}: f = {f:.1f} px, corner radius {np.hypot(W / 2, H / 2) / f:.3f}, "
+            f"invertible radius {m.invertible_radius:.3g}; lensdist: {info.summary()}"
+        )
+        print(
+            f"{'method':<40}{'time ms':>10}{'vs cv conv.':>13}{'vs cv dflt':>12}{'max err px':>13}"
+        )
+        for (label, _), t, e in zip(rows, times, errs):
+            print(f"{label:<40}{t * 1e3:>10.2f}{conv_t / t:>12.1f}×{dflt_t / t:>11.1f}×{e:>13.2e}")
+
+
+if __name__ == "__main__":
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--points", type=int, default=1_000_000)
+    ap.add_argument("--repeat", type=int, default=5)
+    a = ap.parse_args()
+    run(a.points, a.repeat)
