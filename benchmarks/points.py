@@ -56,32 +56,37 @@ def best_of(fn, repeat):
     return best, out
 
 
+def methods(uv, K, Dv, m):
+    """The timed calls, each returning (N, 2) ideal pixels."""
+    src = uv.reshape(-1, 1, 2)
+    conv = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 20, 1e-9)
+    return [
+        (
+            "cv2.undistortPoints default (5 it.)",
+            lambda: cv2.undistortPoints(src, K, Dv, P=K).reshape(-1, 2),
+        ),
+        (
+            "cv2.undistortPoints 20 it., eps 1e-9",
+            lambda: cv2.undistortPoints(src, K, Dv, P=K, criteria=conv).reshape(-1, 2),
+        ),
+        ("lensdist 1 thread", lambda: ld.undistort_pixels(uv, K, m, threads=1)),
+        (f"lensdist {os.cpu_count()} threads", lambda: ld.undistort_pixels(uv, K, m)),
+        ("copy of the array", lambda: uv.copy()),
+    ]
+
+
 def run(n: int, repeat: int) -> None:
     rng = np.random.default_rng(2026)
     uv = np.column_stack([rng.uniform(0, W, n), rng.uniform(0, H, n)])
-    src = uv.reshape(-1, 1, 2)
     print(
         f"{n:,} points over {W}×{H}; best of {repeat}; {os.cpu_count()} cores; "
-        f"OpenCV {cv2.__version__}, lensdist {ld.__version__}, {platform.processor() or platform.machine()}"
+        f"OpenCV {cv2.__version__}, lensdist {ld.__version__}, "
+        f"{platform.processor() or platform.machine()}"
     )
     for name, (f, D) in CAMERAS.items():
         K = np.array([[f, 0, W / 2], [0, f, H / 2], [0, 0, 1.0]])
         m = ld.Brown.from_opencv(D)
-        Dv = np.array(D)
-        conv = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 20, 1e-9)
-        rows = [
-            (
-                "cv2.undistortPoints default (5 it.)",
-                lambda: cv2.undistortPoints(src, K, Dv, P=K).reshape(-1, 2),
-            ),
-            (
-                "cv2.undistortPoints 20 it., eps 1e-9",
-                lambda: cv2.undistortPoints(src, K, Dv, P=K, criteria=conv).reshape(-1, 2),
-            ),
-            ("lensdist 1 thread", lambda: ld.undistort_pixels(uv, K, m, threads=1)),
-            (f"lensdist {os.cpu_count()} threads", lambda: ld.undistort_pixels(uv, K, m)),
-            ("copy of the array", lambda: uv.copy()),
-        ]
+        rows = methods(uv, K, np.array(D), m)
         times, errs = [], []
         for label, fn in rows:
             t, out = best_of(fn, repeat)
@@ -100,7 +105,7 @@ def run(n: int, repeat: int) -> None:
         print(
             f"{'method':<40}{'time ms':>10}{'vs cv conv.':>13}{'vs cv dflt':>12}{'max err px':>13}"
         )
-        for (label, _), t, e in zip(rows, times, errs):
+        for (label, _), t, e in zip(rows, times, errs, strict=True):
             print(f"{label:<40}{t * 1e3:>10.2f}{conv_t / t:>12.1f}×{dflt_t / t:>11.1f}×{e:>13.2e}")
 
 
