@@ -10,6 +10,10 @@ use std::collections::BTreeMap;
 
 type Built = Box<dyn DynModel>;
 
+/// Points per slab when the caller wants no per-point flags: large enough to keep every
+/// thread busy (8 parallel tasks of the core's 8192-point chunks), small enough to stay in cache.
+const SLAB_POINTS: usize = 65536;
+
 fn build(name: &str, direction: &str, layout: BTreeMap<String, usize>, params: Vec<f64>) -> PyResult<Built> {
     let direction = Direction::parse(direction).map_err(|e| PyValueError::new_err(e.0))?;
     lensdist_core::build(name, direction, &Layout(layout), params).map_err(|e| PyValueError::new_err(e.0))
@@ -160,11 +164,19 @@ fn inverse<'py>(
             domain_radius: radius,
         };
         let mut out = vec![0.0; src.len()];
-        let mut info = vec![PointInfo::default(); n];
-        m.inverse_in(src, &mut out, &mut info, &opts, &fr, threads);
-        if !with_info {
-            info = Vec::new();
-        }
+        let info = if with_info {
+            let mut info = vec![PointInfo::default(); n];
+            m.inverse_in(src, &mut out, &mut info, &opts, &fr, threads);
+            info
+        } else {
+            // Without flags, slabs reuse one small scratch buffer instead of a 16-byte
+            // record per point that nobody reads (16 MB per million points).
+            let mut scratch = vec![PointInfo::default(); SLAB_POINTS];
+            for (s, o) in src.chunks(2 * SLAB_POINTS).zip(out.chunks_mut(2 * SLAB_POINTS)) {
+                m.inverse_in(s, o, &mut scratch[..s.len() / 2], &opts, &fr, threads);
+            }
+            Vec::new()
+        };
         let status: Vec<u8> = info.iter().map(|i| i.status as u8).collect();
         let iterations: Vec<u32> = info.iter().map(|i| i.iterations).collect();
         let residual: Vec<f64> = info.iter().map(|i| i.residual).collect();
