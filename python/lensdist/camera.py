@@ -14,8 +14,11 @@ from .info import PointInfo
 
 
 def _to_normalized(K: np.ndarray) -> Affine:
-    inv = np.linalg.inv(K)
-    return (inv[0, 0], inv[0, 1], inv[0, 2], inv[1, 0], inv[1, 1], inv[1, 2])
+    # K is upper triangular, so its inverse is written out rather than sent to LAPACK
+    # (whose thread pool would otherwise start up for a 3×3 matrix).
+    fx, s, cx = (float(v) for v in K[0])
+    fy, cy = float(K[1, 1]), float(K[1, 2])
+    return (1 / fx, -s / (fx * fy), (s * cy / fy - cx) / fx, 0.0, 1 / fy, -cy / fy)
 
 
 def _to_pixels(K: np.ndarray) -> Affine:
