@@ -11,7 +11,16 @@ from . import _core
 from ._model import Model
 from .brown import Brown
 from .camera import distort_pixels, undistort_pixels
+from .frame import Frame
 from .info import PointInfo, Status
+from .inverse_fit import InverseReport, fit_inverse, inverse_report, series_inverse
+from .series import (
+    IntPolynomial,
+    SymbolicSeries,
+    inverse_series,
+    inverse_series_symbolic,
+    series_convergence_radius,
+)
 
 __version__ = "0.1.0"
 
@@ -23,11 +32,21 @@ def models() -> list[str]:
 
 __all__ = [
     "Brown",
+    "Frame",
+    "IntPolynomial",
+    "InverseReport",
     "Model",
     "PointInfo",
     "Status",
+    "SymbolicSeries",
     "__version__",
     "distort_pixels",
+    "fit_inverse",
+    "inverse_report",
+    "inverse_series",
+    "inverse_series_symbolic",
     "models",
+    "series_convergence_radius",
+    "series_inverse",
     "undistort_pixels",
 ]

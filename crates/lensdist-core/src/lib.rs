@@ -14,6 +14,7 @@ pub mod model;
 pub mod models;
 pub mod registry;
 pub mod scalar;
+pub mod series;
 
 pub use invert::{InverseOptions, PointInfo, Status};
 pub use model::{Direction, Example, Layout, Model, ModelError, ParamSpec};

@@ -229,6 +229,12 @@ fn jacobian<'py>(
     Ok(PyArray1::from_vec(py, out))
 }
 
+/// b1..b_order of the inverse series of r' = r (1 + k1 r² + …) (Drap & Lefèvre).
+#[pyfunction]
+fn inverse_series(k: Vec<f64>, order: usize) -> Vec<f64> {
+    lensdist_core::series::inverse_series(&k, order)
+}
+
 #[pymodule]
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(models, m)?)?;
@@ -238,5 +244,6 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(direct, m)?)?;
     m.add_function(wrap_pyfunction!(inverse, m)?)?;
     m.add_function(wrap_pyfunction!(jacobian, m)?)?;
+    m.add_function(wrap_pyfunction!(inverse_series, m)?)?;
     Ok(())
 }

@@ -1,0 +1,259 @@
+"""The inverse of a radial polynomial as a power series (Drap & Lefèvre 2016).
+
+r' = r (1 + k1 r² + k2 r⁴ + …) has the inverse r = r' (1 + b1 r'² + b2 r'⁴ + …). Lagrange
+inversion gives ``b_n = [sⁿ] P(s)^-(2n+1) / (2n+1)`` (docs/inversion.md#series), which is
+the paper's Proposition 1 for any number of coefficients. The numeric series runs in the
+Rust core; the exact symbolic one is enumerated here with Python integers; the radius of
+convergence, which the paper leaves open (Sec. 5.2), comes from the singularities of the
+inverse map.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterator, Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from . import _core
+from ._arrays import as_coeffs
+
+__all__ = [
+    "IntPolynomial",
+    "SymbolicSeries",
+    "inverse_series",
+    "inverse_series_symbolic",
+    "series_convergence_radius",
+]
+
+
+def inverse_series(k: Sequence[float], order: int) -> NDArray[np.float64]:
+    """b1..b_order of the inverse of r' = r (1 + k1 r² + k2 r⁴ + …), in the units of ``k``.
+
+    Any number of input coefficients and any order. Applying it twice returns ``k`` (the
+    paper's Remark 1): b_n depends only on k1..kn, so truncation loses nothing below the
+    order, only round-off.
+    """
+    kk = as_coeffs(k, "k")
+    n = _order(order)
+    return np.array(_core.inverse_series(list(kk), n), dtype=np.float64)
+
+
+def _order(order: Any, what: str = "order") -> int:
+    if isinstance(order, bool) or not isinstance(order, int | np.integer) or order < 1:
+        raise ValueError(f"{what}: expected a positive integer, got {order!r}")
+    return int(order)
+
+
+# --------------------------------------------------------------------------- symbolic
+
+
+@dataclass(frozen=True)
+class IntPolynomial:
+    """An exact polynomial with integer coefficients in k1..km.
+
+    ``terms`` maps exponent tuples (e1, …, em) to Python ints: {(2, 0): 3, (0, 1): -1} is
+    3·k1² − k2.
+    """
+
+    terms: Mapping[tuple[int, ...], int]
+    n_vars: int
+
+    def __iter__(self) -> Iterator[tuple[tuple[int, ...], int]]:
+        return iter(sorted(self.terms.items(), reverse=True))
+
+    def __call__(self, k: Sequence[float]) -> float:
+        """The value at numeric k1..km (missing ones are 0)."""
+        kk = (*as_coeffs(k, "k"), *(0.0,) * self.n_vars)[: self.n_vars]
+        return math.fsum(c * math.prod(v**e for v, e in zip(kk, ex, strict=True)) for ex, c in self)
+
+    def _format(self, var: Any, power: Any, times: str) -> str:
+        out = ""
+        for ex, c in self:
+            mono = times.join(
+                var(i + 1) if e == 1 else power(var(i + 1), e) for i, e in enumerate(ex) if e
+            )
+            mag = abs(c)
+            body = mono if mag == 1 and mono else (f"{mag}{times}{mono}" if mono else f"{mag}")
+            if not out:
+                out = ("-" if c < 0 else "") + body
+            else:
+                out += (" - " if c < 0 else " + ") + body
+        return out or "0"
+
+    def __str__(self) -> str:
+        return self._format(lambda i: f"k{i}", lambda v, e: f"{v}^{e}", "*")
+
+    def latex(self) -> str:
+        return self._format(lambda i: f"k_{{{i}}}", lambda v, e: f"{v}^{{{e}}}", " ")
+
+    def to_sympy(self) -> Any:
+        """A SymPy expression in symbols k1..km (needs SymPy installed)."""
+        try:
+            import sympy
+        except ImportError:  # pragma: no cover - depends on the environment
+            raise ImportError("IntPolynomial.to_sympy needs SymPy: pip install sympy") from None
+        ks = sympy.symbols(f"k1:{self.n_vars + 1}")
+        return sympy.Add(
+            *(
+                sympy.Integer(c) * sympy.Mul(*(s**e for s, e in zip(ks, ex, strict=True)))
+                for ex, c in self
+            )
+        )
+
+
+@dataclass(frozen=True)
+class SymbolicSeries:
+    """b1..bN as exact polynomials in k1..km; ``series[n - 1]`` is b_n."""
+
+    coefficients: tuple[IntPolynomial, ...]
+    n_coeffs: int
+
+    def __len__(self) -> int:
+        return len(self.coefficients)
+
+    def __getitem__(self, i: int) -> IntPolynomial:
+        return self.coefficients[i]
+
+    def __iter__(self) -> Iterator[IntPolynomial]:
+        return iter(self.coefficients)
+
+    def __str__(self) -> str:
+        return "\n".join(f"b{n} = {b}" for n, b in enumerate(self.coefficients, 1))
+
+    def latex(self) -> str:
+        return "\n".join(f"b_{{{n}}} = {b.latex()}" for n, b in enumerate(self.coefficients, 1))
+
+    def __call__(self, k: Sequence[float]) -> NDArray[np.float64]:
+        return np.array([b(k) for b in self.coefficients])
+
+
+def _partitions(n: int, largest: int) -> Iterator[list[int]]:
+    """Partitions of n into parts ≤ largest, as multiplicities [e1, …, e_largest]."""
+    if largest == 1:
+        yield [n]
+        return
+    for e in range(n // largest, -1, -1):
+        for rest in _partitions(n - e * largest, largest - 1):
+            yield [*rest, e]
+
+
+def inverse_series_symbolic(order: int, n_coeffs: int = 4) -> SymbolicSeries:
+    """b1..b_order as exact integer polynomials in k1..k_{n_coeffs}.
+
+    Each monomial k1^e1 … km^em of b_n has Σ i·e_i = n, so the terms of b_n are the
+    partitions of n into parts ≤ m, and with j = Σ e_i the Lagrange formula gives the
+    coefficient (−1)^j (2n + j)! / ((2n + 1)! Π e_i!) directly — no expansion, which is why
+    order 30 takes milliseconds where expanding the composition symbolically takes minutes.
+    """
+    n_max = _order(order)
+    m = _order(n_coeffs, "n_coeffs")
+    out = []
+    for n in range(1, n_max + 1):
+        terms: dict[tuple[int, ...], int] = {}
+        base = math.factorial(2 * n + 1)
+        for e in _partitions(n, min(m, n)):
+            j = sum(e)
+            num = math.factorial(2 * n + j)
+            den = base * math.prod(math.factorial(x) for x in e)
+            c, rem = divmod(num, den)
+            assert rem == 0, "Lagrange coefficients are integers"
+            terms[(*e, *(0,) * (m - len(e)))] = -c if j % 2 else c
+        out.append(IntPolynomial(terms, m))
+    return SymbolicSeries(tuple(out), m)
+
+
+# --------------------------------------------------------------------- convergence
+
+
+def _radial_poly(k: Sequence[float]) -> NDArray[np.float64]:
+    """P(s) = 1 + k1 s + … as ascending coefficients, trailing zeros removed."""
+    c = np.array([1.0, *k])
+    nz = np.flatnonzero(c)
+    return c[: nz[-1] + 1]
+
+
+def series_convergence_radius(k: Sequence[float]) -> float:
+    """Radius of convergence of the inverse series, in r' and in the units of ``k``.
+
+    The inverse r(r') of F(r) = r P(r²) is singular where F'(r) = P(s) + 2 s P'(s) = 0
+    (s = r², complex roots included), at the critical values r'_c = F(r_c). Not every
+    critical value is singular for the branch with r(0) = 0 that the series expands, so
+    each one, nearest first, is checked by following that branch from 0 along the straight
+    path to r'_c: the first one the branch runs into sets the radius. ``inf`` when ``k`` is
+    all zeros.
+    """
+    p = _radial_poly(as_coeffs(k, "k"))
+    if len(p) == 1:
+        return math.inf
+    # F'(r) in s: 1 + 3 k1 s + 5 k2 s² + …; scaled so the roots are O(1) for numpy.roots.
+    g = p * (2 * np.arange(len(p)) + 1)
+    scale = min(abs(g[i]) ** (-1.0 / i) for i in range(1, len(g)) if g[i] != 0)
+    z = np.roots((g * scale ** np.arange(len(g)))[::-1])
+    s_c = [_polish(g, complex(zi) * scale) for zi in z]
+    cands = []
+    for s in s_c:
+        r = complex(np.sqrt(s))
+        rp = r * np.polyval(p[::-1], s)
+        cands.append((abs(rp), r, rp))
+    cands.sort(key=lambda c: c[0])
+    for mag, r_c, rp_c in cands:
+        if _branch_reaches(p, r_c, rp_c):
+            return float(mag)
+    return math.inf  # pragma: no cover - a polynomial inverse always has a singularity
+
+
+def _polish(g: NDArray[np.float64], s: complex) -> complex:
+    """Newton on a root of the ascending polynomial g, for full precision after scaling."""
+    dg = g[1:] * np.arange(1, len(g))
+    for _ in range(4):
+        d = np.polyval(dg[::-1], s)
+        if d == 0:
+            break
+        s = s - np.polyval(g[::-1], s) / d
+    return s
+
+
+#: How close to the critical value the branch is followed (fraction of the path left).
+_TRACK_GAP = 1e-6
+
+
+def _branch_reaches(p: NDArray[np.float64], r_c: complex, rp_c: complex) -> bool:
+    """Whether the branch r(0) = 0 of F⁻¹, followed from 0 towards r'_c, ends at r_c."""
+    asc = np.zeros(2 * len(p))
+    asc[1::2] = p  # F(r) = r P(r²) as an ascending polynomial in r
+    d_asc = asc[1:] * np.arange(1, len(asc))
+    f = np.polynomial.Polynomial(asc)
+    df = np.polynomial.Polynomial(d_asc)
+    r = 0j
+    t, h = 0.0, 1e-3
+    end = 1.0 - _TRACK_GAP
+    while t < end:
+        h = min(h, end - t)
+        # Predictor: one Euler step of dr/dt = r'_c / F'(r); corrector: Newton on F(r) = t r'_c.
+        pred = r + h * rp_c / df(r)
+        guess = pred
+        target = (t + h) * rp_c
+        ok = False
+        for _ in range(8):
+            step = (f(guess) - target) / df(guess)
+            guess -= step
+            if abs(step) <= 1e-11 * abs(guess):
+                ok = True
+                break
+        # Reject steps that may jump sheets: the root must stay near the prediction.
+        if not ok or abs(guess - pred) > 0.1 * abs(pred - r):
+            h /= 4
+            if h < 1e-14:
+                break
+            continue
+        r, t = complex(guess), t + h
+        h *= 1.5
+    # Near the end the two roots that merge at r_c sit on either side of it; ours must be
+    # one of them.
+    roots = (f - end * rp_c).roots()
+    nearest = sorted(roots, key=lambda z: abs(z - r_c))[:2]
+    return any(abs(r - z) <= 1e-6 * (abs(r_c) + 1e-300) + 0.01 * abs(nearest[0] - nearest[1]) for z in nearest)

@@ -1,0 +1,176 @@
+"""Frame-optimal inverses and the residual report, on Drap & Lefèvre's two cameras
+(Tables 1, 3, 5; Fig. 4) and on OpenCV's sample camera (with decentering)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+import lensdist as ld
+
+D700_K = [1.532e-4, -9.656e-8, 7.245e-11]  # Table 1, mm, PhotoModeler (a correction model)
+#: Sec. 4.2: full frame 36 × 24 mm, 4256 × 2832 px of 0.008459 mm.
+D700_FRAME = ld.Frame(36, 24, pixel_size=0.008459)
+#: Table 1's printed b7 (the formula gives −1.27199e-21; see test_inverse_series.py).
+PRINTED_B7 = -1.1582853960835112e-21
+
+#: The issue's targets for the D700's frame-optimal inverse, max over the full frame.
+MAX_PX_4_COEFFS = 0.05
+MAX_PX_9_COEFFS = 1e-4
+
+#: Table 5 (Wild P32): 58.885 px per mm, 4860 × 3575 px, CoD at (2423.212, 2377.528) px;
+#: focal length 64 mm (Sec. 4.3). Table 4's k1 = 0.09532 only makes sense in
+#: focal-normalized units (in mm it would move the corner by 150 %), so the frame is given
+#: in those units — our decision, written in docs/inversion.md.
+P32_PX_PER_MM, P32_FOCAL_MM = 58.885, 64.0
+P32_K = [0.09532, -9.656e-8, 7.245e-11]
+
+
+def p32_frame() -> ld.Frame:
+    u = P32_PX_PER_MM * P32_FOCAL_MM  # pixels per normalized unit
+    return ld.Frame(4860 / u, 3575 / u, center=(2423.212 / u, 2377.528 / u), pixel_size=1 / u)
+
+
+def d700() -> ld.Brown:
+    return ld.Brown(k=D700_K, direction="correction")
+
+
+def _printed_series() -> ld.Brown:
+    b = ld.inverse_series(D700_K, 9)
+    b[6] = PRINTED_B7
+    return ld.Brown(k=b, direction="distortion")
+
+
+def test_frame_geometry():
+    f = D700_FRAME
+    assert f.corner_radius == pytest.approx(math.hypot(18, 12), rel=1e-15)
+    assert f.size_px == pytest.approx((36 / 0.008459, 24 / 0.008459))
+    g = f.grid(100, 100)
+    assert g.shape == (100, 100, 2)
+    assert g[0, 0].tolist() == [-18.0, -12.0] and g[-1, -1].tolist() == [18.0, 12.0]
+    p = p32_frame()
+    # The eccentric centre: the farthest corner is the top-right one, 57.82 mm away.
+    assert p.corner_radius * P32_FOCAL_MM == pytest.approx(57.816, abs=1e-3)
+    far = p.corners()[np.argmax(np.hypot(*p.corners().T))]
+    assert far[0] > 0 and far[1] < 0
+
+
+@pytest.mark.parametrize(
+    ("n", "limit"), [(4, MAX_PX_4_COEFFS), (9, MAX_PX_9_COEFFS)], ids=["k1-k4", "k1-k9"]
+)
+def test_d700_frame_optimal_inverse(n, limit):
+    minimax, rep = ld.fit_inverse(d700(), D700_FRAME, n, criterion="minimax")
+    lsq, rep_lsq = ld.fit_inverse(d700(), D700_FRAME, n, criterion="lsq")
+    assert isinstance(minimax, ld.Brown) and minimax.direction == "distortion"
+    assert len(minimax.k) == n and not minimax.p
+    assert rep.max_px <= limit
+    # Minimax beats least squares on the max, least squares wins on the mean.
+    assert rep.max_px < rep_lsq.max_px and rep_lsq.mean_px < rep.mean_px
+    series = ld.inverse_report(d700(), ld.series_inverse(d700(), n), D700_FRAME)
+    assert series.max_px > 1000 * rep.max_px
+    assert rep.share_below_0_2px == 1.0 and rep.n_failed == 0
+    assert rep.mean_px <= rep.p99_px <= rep.max_px
+
+
+def test_d700_nine_coefficient_lsq_meets_the_target_too():
+    _, rep = ld.fit_inverse(d700(), D700_FRAME, 9)
+    assert rep.max_px <= MAX_PX_9_COEFFS
+
+
+def test_table_3_full_frame_shares():
+    # Table 3: 10,000 pixels (a 100 × 100 grid over the frame), 9344 below 0.2 px and 9732
+    # below 1 px — reproduced exactly with the table's own b7 and the residual taken on
+    # frame points through the correction model, then the inverse.
+    rep = ld.inverse_report(d700(), _printed_series(), D700_FRAME, grid=D700_FRAME.grid(100, 100))
+    assert rep.n_points == 10_000
+    assert round(rep.share_below_0_2px * 10_000) == 9344
+    assert round(rep.share_below_1px * 10_000) == 9732
+    # With Appendix C's b7 the series is worse, and it warns that the corners lie past
+    # the series' radius of convergence.
+    formula = ld.inverse_report(
+        d700(), ld.series_inverse(d700(), 9), D700_FRAME, grid=D700_FRAME.grid(100, 100)
+    )
+    assert formula.share_below_1px < rep.share_below_1px
+    assert any("radius of convergence" in w for w in formula.warnings)
+    assert formula.inverse_input_radius > formula.convergence_radius
+
+
+#: Fig. 4a (k1..k4, along X from the CoD to the frame border): "The maximum residual is
+#: close to 4 pixels"; Fig. 4b (k1..k9): "less than 0.07 pixel on the frame border". Read
+#: off a plot, so bands rather than digits: we get 3.65 px and 0.096 px (0.26 px with the
+#: formula's b7).
+FIG_4A_BAND = (3.0, 4.5)
+FIG_4B_MAX = 0.1
+
+
+def test_fig_4_residuals_along_x():
+    x = np.column_stack([np.linspace(0, 18, 1001), np.zeros(1001)])
+    s4 = ld.series_inverse(d700(), 4)
+    e4 = ld.inverse_report(d700(), s4, D700_FRAME, grid=x)
+    assert FIG_4A_BAND[0] < e4.max_px < FIG_4A_BAND[1]
+    e9 = ld.inverse_report(d700(), _printed_series(), D700_FRAME, grid=x)
+    assert e9.max_px < FIG_4B_MAX
+    assert e9.worst_point[0] == 18.0  # the border, as Fig. 4 shows
+
+
+def test_p32_eccentric_centre():
+    m = ld.Brown(k=P32_K, direction="correction")
+    frame = p32_frame()
+    inverse, rep = ld.fit_inverse(m, frame, 9, criterion="minimax")
+    assert rep.max_px < 1e-6
+    # The series converges on this frame (radius 1.2467 against a reach of 0.974), but
+    # nine terms leave a tenth of a pixel in the farthest corner.
+    series = ld.inverse_report(m, ld.series_inverse(m, 9), frame)
+    assert not series.warnings
+    assert series.inverse_input_radius < series.convergence_radius
+    assert 0.01 < series.max_px < 1.0
+    # The five fiducial marks of Table 5 (mm from the centre, y up; "left" is printed as
+    # (−37.5, 37.5), read as (−37.5, 0)) survive the round trip at sub-micropixel level.
+    fid = np.array([[0, 37.5], [37.5, 0], [0, -17.5], [-37.5, 0], [0, 0]]) * [1, -1]
+    fid /= P32_FOCAL_MM
+    back = inverse.distort(m.undistort(fid))
+    assert np.max(np.hypot(*(back - fid).T)) / frame.pixel < 1e-6
+
+
+def test_decentering_is_fitted_too():
+    # OpenCV's sample camera (samples/data/left_intrinsics.yml) on its 640 × 480 frame.
+    f, cx, cy = 535.9157, 342.2832, 235.5708
+    m = ld.Brown.from_opencv([-0.266373, -0.038589, 0.001783, -0.000281, 0.238392])
+    frame = ld.Frame(640 / f, 480 / f, center=(cx / f, cy / f), pixel_size=1 / f)
+    lsq, rep = ld.fit_inverse(m, frame, 5)
+    mm, rep_mm = ld.fit_inverse(m, frame, 5, criterion="minimax")
+    assert lsq.direction == "correction" and len(lsq.p) == 2
+    # The correction's decentering opposes the distortion's.
+    assert np.all(np.sign(lsq.p) == -np.sign(m.p))
+    assert rep_mm.max_px < rep.max_px
+    # Brown's form cannot hold the exact inverse of decentering (the inverse has cross
+    # terms p·k r⁴ … of its own): this camera keeps ~0.14 px mean, 0.7 px max at the
+    # corners however many radial terms. Without p1, p2 it is much worse.
+    assert rep.mean_px < 0.2 and rep_mm.max_px < 1.0
+    radial_only = ld.Brown(k=lsq.k, direction="correction")
+    assert ld.inverse_report(m, radial_only, frame).mean_px > 2 * rep.mean_px
+
+
+def test_bad_input():
+    with pytest.raises(ValueError, match=r"Frame\.width"):
+        ld.Frame(-1, 2)
+    with pytest.raises(ValueError, match=r"Frame\.center"):
+        ld.Frame(1, 2, center=(1, 2, 3))
+    with pytest.raises(ValueError, match=r"Frame\.pixel_size"):
+        ld.Frame(1, 2, pixel_size=0)
+    with pytest.raises(ValueError, match="n_coeffs"):
+        ld.fit_inverse(d700(), D700_FRAME, 0)
+    with pytest.raises(ValueError, match="criterion"):
+        ld.fit_inverse(d700(), D700_FRAME, 3, criterion="l1")  # type: ignore[arg-type]
+    with pytest.raises(TypeError, match="ld.Frame"):
+        ld.fit_inverse(d700(), (36, 24), 3)  # type: ignore[arg-type]
+    with pytest.raises(ValueError, match="series_inverse"):
+        ld.series_inverse(ld.Brown(k=[0.1], p=[0.01, 0.0]), 5)
+    with pytest.raises(ValueError, match="opposite direction"):
+        ld.inverse_report(d700(), d700(), D700_FRAME)
+    # A barrel lens whose fold lies inside the frame: no inverse exists at the corners.
+    folds = ld.Brown(k=[-0.3])
+    with pytest.raises(ValueError, match="fold"):
+        ld.fit_inverse(folds, ld.Frame(3, 2), 4)
