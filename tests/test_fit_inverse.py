@@ -9,38 +9,21 @@ import numpy as np
 import pytest
 
 import lensdist as ld
+from lensdist.studies import drap
 
-D700_K = [1.532e-4, -9.656e-8, 7.245e-11]  # Table 1, mm, PhotoModeler (a correction model)
-#: Sec. 4.2: full frame 36 × 24 mm, 4256 × 2832 px of 0.008459 mm.
-D700_FRAME = ld.Frame(36, 24, pixel_size=0.008459)
-#: Table 1's printed b7 (the formula gives −1.27199e-21; see test_inverse_series.py).
-PRINTED_B7 = -1.1582853960835112e-21
+D700_FRAME = drap.d700_frame()  # Sec. 4.2: 36 × 24 mm, pixel 0.008459 mm
 
 #: The issue's targets for the D700's frame-optimal inverse, max over the full frame.
 MAX_PX_4_COEFFS = 0.05
 MAX_PX_9_COEFFS = 1e-4
 
-#: Table 5 (Wild P32): 58.885 px per mm, 4860 × 3575 px, CoD at (2423.212, 2377.528) px;
-#: focal length 64 mm (Sec. 4.3). Table 4's k1 = 0.09532 only makes sense in
-#: focal-normalized units (in mm it would move the corner by 150 %), so the frame is given
-#: in those units — our decision, written in docs/inversion.md.
-P32_PX_PER_MM, P32_FOCAL_MM = 58.885, 64.0
-P32_K = [0.09532, -9.656e-8, 7.245e-11]
-
-
-def p32_frame() -> ld.Frame:
-    u = P32_PX_PER_MM * P32_FOCAL_MM  # pixels per normalized unit
-    return ld.Frame(4860 / u, 3575 / u, center=(2423.212 / u, 2377.528 / u), pixel_size=1 / u)
-
-
-def d700() -> ld.Brown:
-    return ld.Brown(k=D700_K, direction="correction")
+P32_K, P32_FOCAL_MM = drap.P32_K, drap.P32_FOCAL_MM
+p32_frame = drap.p32_frame  # Table 5, in focal-normalized units (see drap.P32_FOCAL_MM)
+d700 = drap.d700  # Table 1's coefficients as the correction model PhotoModeler made
 
 
 def _printed_series() -> ld.Brown:
-    b = ld.inverse_series(D700_K, 9)
-    b[6] = PRINTED_B7
-    return ld.Brown(k=b, direction="distortion")
+    return drap.printed_series(drap.D700_K, drap.TABLE_1_INVERSE)
 
 
 def test_frame_geometry():
@@ -62,7 +45,7 @@ def test_frame_geometry():
 )
 def test_d700_frame_optimal_inverse(n, limit):
     minimax, rep = ld.fit_inverse(d700(), D700_FRAME, n, criterion="minimax")
-    lsq, rep_lsq = ld.fit_inverse(d700(), D700_FRAME, n, criterion="lsq")
+    _, rep_lsq = ld.fit_inverse(d700(), D700_FRAME, n, criterion="lsq")
     assert isinstance(minimax, ld.Brown) and minimax.direction == "distortion"
     assert len(minimax.k) == n and not minimax.p
     assert rep.max_px <= limit
@@ -93,7 +76,7 @@ def test_table_3_full_frame_shares():
         d700(), ld.series_inverse(d700(), 9), D700_FRAME, grid=D700_FRAME.grid(100, 100)
     )
     assert formula.share_below_1px < rep.share_below_1px
-    assert any("radius of convergence" in w for w in formula.warnings)
+    assert formula.past_convergence and "radius of convergence" in str(formula.series_warning())
     assert formula.inverse_input_radius > formula.convergence_radius
 
 
@@ -123,13 +106,12 @@ def test_p32_eccentric_centre():
     # The series converges on this frame (radius 1.2467 against a reach of 0.974), but
     # nine terms leave a tenth of a pixel in the farthest corner.
     series = ld.inverse_report(m, ld.series_inverse(m, 9), frame)
-    assert not series.warnings
+    assert not series.warnings and not series.past_convergence
     assert series.inverse_input_radius < series.convergence_radius
     assert 0.01 < series.max_px < 1.0
     # The five fiducial marks of Table 5 (mm from the centre, y up; "left" is printed as
     # (−37.5, 37.5), read as (−37.5, 0)) survive the round trip at sub-micropixel level.
-    fid = np.array([[0, 37.5], [37.5, 0], [0, -17.5], [-37.5, 0], [0, 0]]) * [1, -1]
-    fid /= P32_FOCAL_MM
+    fid = np.array(list(drap.P32_FIDUCIALS_MM.values())) * [1, -1] / P32_FOCAL_MM
     back = inverse.distort(m.undistort(fid))
     assert np.max(np.hypot(*(back - fid).T)) / frame.pixel < 1e-6
 
@@ -140,7 +122,7 @@ def test_decentering_is_fitted_too():
     m = ld.Brown.from_opencv([-0.266373, -0.038589, 0.001783, -0.000281, 0.238392])
     frame = ld.Frame(640 / f, 480 / f, center=(cx / f, cy / f), pixel_size=1 / f)
     lsq, rep = ld.fit_inverse(m, frame, 5)
-    mm, rep_mm = ld.fit_inverse(m, frame, 5, criterion="minimax")
+    _, rep_mm = ld.fit_inverse(m, frame, 5, criterion="minimax")
     assert lsq.direction == "correction" and len(lsq.p) == 2
     # The correction's decentering opposes the distortion's.
     assert np.all(np.sign(lsq.p) == -np.sign(m.p))
@@ -164,7 +146,7 @@ def test_bad_input():
         ld.fit_inverse(d700(), D700_FRAME, 0)
     with pytest.raises(ValueError, match="criterion"):
         ld.fit_inverse(d700(), D700_FRAME, 3, criterion="l1")  # type: ignore[arg-type]
-    with pytest.raises(TypeError, match="ld.Frame"):
+    with pytest.raises(TypeError, match=r"ld\.Frame"):
         ld.fit_inverse(d700(), (36, 24), 3)  # type: ignore[arg-type]
     with pytest.raises(ValueError, match="series_inverse"):
         ld.series_inverse(ld.Brown(k=[0.1], p=[0.01, 0.0]), 5)

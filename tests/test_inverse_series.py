@@ -13,6 +13,13 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import lensdist as ld
+from lensdist.studies.drap import (
+    D700_K,
+    P32_K,
+    PRINTED_B7_INDEX,
+    TABLE_1_INVERSE,
+    TABLE_4_INVERSE,
+)
 
 #: Appendix C, b1..b9, transcribed term by term from the paper (its own notation).
 APPENDIX_C = [
@@ -33,37 +40,10 @@ APPENDIX_C = [
     " + 42504k1^5k4 - 35420k1^3k2k4 + 4620k1k2^2k4 + 4620k1^2k3k4 - 420k2k3k4 - 210k1k4^2",
 ]
 
-#: Table 1 / Fig. 3: the Nikon D700 + Sigma 14 mm, PhotoModeler calibration, in mm.
-D700_K = [1.532e-4, -9.656e-8, 7.245e-11]
-#: Table 1, "Computed Inverse Value" (k1's sign restored from Table 2, which prints it).
-TABLE_1_INVERSE = [
-    -1.532e-4,
-    1.6697072e-7,
-    -2.33941625216e-10,
-    3.1255518770316804e-13,
-    -4.774156462972984e-16,
-    7.680785197322419e-19,
-    -1.1582853960835112e-21,
-    2.1694555835054252e-24,
-    -3.779164309884112e-27,
-]
-#: Table 4: the coefficients used on the Wild P32 image and their inverse.
-P32_K = [0.09532, -9.656e-8, 7.245e-11]
-TABLE_4_INVERSE = [
-    -0.09532,
-    0.02725780376,
-    -0.010392892306459602,
-    0.004540497555744342,
-    -0.0021482705738196948,
-    0.0010711249019932042,
-    -5.542464764540273e-4,
-    2.948490225469636e-4,
-    -1.6024842649677896e-4,
-]
+# The paper's numbers (Tables 1 and 4, their source lines) live with the study.
 #: The printed b7 of both tables is not what Appendix C's own b7 gives for these k's
 #: (D700: −1.27199e-21 from the formula against −1.15829e-21 printed; P32: −5.54257e-4
 #: against −5.54246e-4); we follow the formula, which test_appendix_c checks exactly.
-PRINTED_B7_INDEX = 6
 #: The tables print 10 to 17 significant digits; doubles agree to a few ulps beyond that.
 TABLE_REL = 1e-12
 #: Table 2, "Delta Loop 10,000": the paper's k4 drifts by 1.0098e-24 after 10,000 round
@@ -115,10 +95,14 @@ def test_symbolic_export():
     assert str(series[1]) == "3*k1^2 - k2"
     assert series[2].latex() == "-12 k_{1}^{3} + 8 k_{1} k_{2} - k_{3}"
     assert str(series).splitlines()[0] == "b1 = -k1"
-    sympy = pytest.importorskip("sympy")
+    import sympy
     k1, k2, k3, k4 = sympy.symbols("k1:5")
-    assert sympy.expand(series[3].to_sympy() - (55 * k1**4 - 55 * k1**2 * k2 + 5 * k2**2
-                                                 + 10 * k1 * k3 - k4)) == 0
+    assert (
+        sympy.expand(
+            series[3].to_sympy() - (55 * k1**4 - 55 * k1**2 * k2 + 5 * k2**2 + 10 * k1 * k3 - k4)
+        )
+        == 0
+    )
 
 
 def test_symbolic_evaluates_exactly():

@@ -3,12 +3,14 @@
 from __future__ import annotations
 
 import argparse
+import re
 import sys
 from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 
-from . import __version__
+from . import __version__, cli_invert, cli_study
 from ._model import DIRECTIONS
 from .brown import Brown
 from .camera import distort_pixels, undistort_pixels
@@ -17,6 +19,14 @@ from .pointio import FORMATS, PointFileError, output_format, read_points, write_
 
 class CliError(Exception):
     pass
+
+
+class _Parser(argparse.ArgumentParser):
+    # argparse before 3.13 takes "-9.656e-8" for an option because its negative-number
+    # pattern has no exponent; coefficients are written that way, so accept it.
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        super().__init__(*args, **kwargs)
+        self._negative_number_matcher = re.compile(r"^-(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?$")
 
 
 def _camera_matrix(values: Sequence[float] | None, flag: str) -> np.ndarray | None:
@@ -106,7 +116,7 @@ def _add_points_args(p: argparse.ArgumentParser) -> None:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="lensdist",
         description="Camera lens distortion: exact, flagged, fast.",
     )
@@ -126,6 +136,8 @@ def build_parser() -> argparse.ArgumentParser:
         "ideal position inside the model's invertible domain come out NaN and flagged.",
     )
     _add_points_args(u)
+    cli_invert.add_parser(sub)
+    cli_study.add_parser(sub)
     return parser
 
 
@@ -166,6 +178,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         if a.command in ("distort-points", "undistort-points"):
             return _run_points(a, undistort=a.command == "undistort-points")
+        if a.command == "invert":
+            return cli_invert.run(a)
+        if a.command == "study":
+            return cli_study.run(a)
     except (CliError, PointFileError, ValueError) as e:
         print(f"lensdist {a.command}: error: {e}", file=sys.stderr)
         return 2

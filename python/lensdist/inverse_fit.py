@@ -51,6 +51,22 @@ class InverseReport:
     invertible_radius: float
     warnings: tuple[str, ...] = field(default=())
 
+    @property
+    def past_convergence(self) -> bool:
+        """Whether the inverse is used past the series' radius of convergence: there a
+        Drap–Lefèvre series diverges and more terms cannot make it exact (a fitted
+        inverse is not a series and may still be fine)."""
+        return self.inverse_input_radius >= self.convergence_radius
+
+    def series_warning(self) -> str | None:
+        if not self.past_convergence:
+            return None
+        return (
+            f"the inverse is used up to radius {self.inverse_input_radius:.6g}, past the "
+            f"series' radius of convergence {self.convergence_radius:.6g}: the series "
+            "diverges there and more terms cannot make it exact"
+        )
+
     def as_dict(self) -> dict[str, object]:
         return {
             "mean_px": self.mean_px,
@@ -65,6 +81,7 @@ class InverseReport:
             "inverse_input_radius": self.inverse_input_radius,
             "convergence_radius": self.convergence_radius,
             "invertible_radius": self.invertible_radius,
+            "past_convergence": self.past_convergence,
             "warnings": list(self.warnings),
         }
 
@@ -89,7 +106,7 @@ def series_inverse(model: Brown, order: int) -> Brown:
             "model also has decentering, prism, tilt or denominator terms — use "
             "ld.fit_inverse for those"
         )
-    return Brown(k=inverse_series(m.k, order), direction=_opposite(m.direction))
+    return Brown(k=inverse_series(m.k, order).tolist(), direction=_opposite(m.direction))
 
 
 def _image_to_ideal_pairs(
@@ -121,7 +138,7 @@ def _radial_image(model: Brown, r: NDArray[np.float64]) -> NDArray[np.float64]:
 
 def _domain(model: Brown, frame: Frame) -> tuple[float, float, list[str]]:
     """The radius the inverse's input reaches over the frame, the series' convergence
-    radius there, and warnings about the fold and about convergence."""
+    radius, and warnings about the fold."""
     warnings = []
     corner = frame.corner_radius
     rr = np.linspace(0.0, corner, 2049)
@@ -145,11 +162,6 @@ def _domain(model: Brown, frame: Frame) -> tuple[float, float, list[str]]:
                 )
     # The series is defined for a polynomial; a rational model has no such radius.
     conv = math.nan if model.denominator else series_convergence_radius(model.k)
-    if reach >= conv:
-        warnings.append(
-            f"the inverse is used up to radius {reach:.6g}, past the series' radius of "
-            f"convergence {conv:.6g}: the series diverges there and more terms cannot make it exact"
-        )
     return reach, conv, warnings
 
 
@@ -219,7 +231,9 @@ def _to_image(
     return a2, y2
 
 
-def _unscale(c: NDArray[np.float64], n_k: int, n_p: int, rho: float) -> tuple[list[float], list[float]]:
+def _unscale(
+    c: NDArray[np.float64], n_k: int, n_p: int, rho: float
+) -> tuple[list[float], list[float]]:
     k = [float(c[i] / rho ** (2 * (i + 1))) for i in range(n_k)]
     p = [float(v / rho**2) for v in c[n_k : n_k + n_p]]
     return k, p

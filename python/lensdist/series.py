@@ -30,7 +30,7 @@ __all__ = [
 ]
 
 
-def inverse_series(k: Sequence[float], order: int) -> NDArray[np.float64]:
+def inverse_series(k: Sequence[float] | NDArray[np.float64], order: int) -> NDArray[np.float64]:
     """b1..b_order of the inverse of r' = r (1 + k1 r² + k2 r⁴ + …), in the units of ``k``.
 
     Any number of input coefficients and any order. Applying it twice returns ``k`` (the
@@ -161,7 +161,7 @@ def inverse_series_symbolic(order: int, n_coeffs: int = 4) -> SymbolicSeries:
             den = base * math.prod(math.factorial(x) for x in e)
             c, rem = divmod(num, den)
             assert rem == 0, "Lagrange coefficients are integers"
-            terms[(*e, *(0,) * (m - len(e)))] = -c if j % 2 else c
+            terms[tuple(e) + (0,) * (m - len(e))] = -c if j % 2 else c
         out.append(IntPolynomial(terms, m))
     return SymbolicSeries(tuple(out), m)
 
@@ -197,7 +197,7 @@ def series_convergence_radius(k: Sequence[float]) -> float:
     cands = []
     for s in s_c:
         r = complex(np.sqrt(s))
-        rp = r * np.polyval(p[::-1], s)
+        rp = complex(r * np.polyval(p[::-1], s))
         cands.append((abs(rp), r, rp))
     cands.sort(key=lambda c: c[0])
     for mag, r_c, rp_c in cands:
@@ -210,10 +210,10 @@ def _polish(g: NDArray[np.float64], s: complex) -> complex:
     """Newton on a root of the ascending polynomial g, for full precision after scaling."""
     dg = g[1:] * np.arange(1, len(g))
     for _ in range(4):
-        d = np.polyval(dg[::-1], s)
+        d = complex(np.polyval(dg[::-1], s))
         if d == 0:
             break
-        s = s - np.polyval(g[::-1], s) / d
+        s = s - complex(np.polyval(g[::-1], s)) / d
     return s
 
 
@@ -256,4 +256,7 @@ def _branch_reaches(p: NDArray[np.float64], r_c: complex, rp_c: complex) -> bool
     # one of them.
     roots = (f - end * rp_c).roots()
     nearest = sorted(roots, key=lambda z: abs(z - r_c))[:2]
-    return any(abs(r - z) <= 1e-6 * (abs(r_c) + 1e-300) + 0.01 * abs(nearest[0] - nearest[1]) for z in nearest)
+    return any(
+        abs(r - z) <= 1e-6 * (abs(r_c) + 1e-300) + 0.01 * abs(nearest[0] - nearest[1])
+        for z in nearest
+    )

@@ -1,0 +1,231 @@
+"""``lensdist invert``: the inverse of a radial (+ decentering) Brown model, as the
+Drap–Lefèvre series and as the frame-optimal fit, side by side with their residuals."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from typing import Any
+
+from .brown import Brown
+from .frame import Frame
+from .inverse_fit import InverseReport, fit_inverse, inverse_report, series_inverse
+from .series import series_convergence_radius
+
+#: What the frame's units mean for the coefficients and which direction is the default:
+#: models in mm come from photogrammetry tools (PhotoModeler, Australis), which correct
+#: measured points; models in focal-normalized units come from OpenCV-style tools, which
+#: distort ideal ones.
+DEFAULT_DIRECTION = {"mm": "correction", "px": "distortion"}
+
+METHODS = ("series", "fit", "both")
+
+
+class InvertError(ValueError):
+    pass
+
+
+def add_parser(sub: Any) -> None:
+    p = sub.add_parser(
+        "invert",
+        help="inverse coefficients of a radial Brown model: series and frame-optimal fit",
+        description="Invert r' = r (1 + k1 r² + k2 r⁴ + …) [+ decentering] in the same Brown "
+        "form: the exact series of Drap & Lefèvre (2016), the least-squares or minimax fit over "
+        "the frame, or both, each with its round-trip residual over the full frame in pixels, "
+        "the series' radius of convergence and the frame's corner radius.",
+    )
+    p.add_argument("--k", nargs="+", type=float, required=True, metavar="K", help="k1 k2 ...")
+    p.add_argument("--p", nargs=2, type=float, metavar="P", help="decentering p1 p2 (fit only)")
+    p.add_argument(
+        "--units",
+        choices=("mm", "px"),
+        default="mm",
+        help="mm: --k in mm and --frame, --center, --pixel-size in mm; px: --frame and --center "
+        "in pixels with --focal in pixels, and --k in focal-normalized units (default mm)",
+    )
+    p.add_argument("--frame", nargs=2, type=float, required=True, metavar=("W", "H"))
+    p.add_argument(
+        "--center",
+        nargs=2,
+        type=float,
+        metavar=("CX", "CY"),
+        help="centre of distortion from the frame's top-left corner (default: the middle)",
+    )
+    p.add_argument("--pixel-size", type=float, help="mm per pixel (with --units mm)")
+    p.add_argument("--focal", type=float, help="focal length in pixels (with --units px)")
+    p.add_argument("--order", type=int, default=9, help="inverse coefficients (default 9)")
+    p.add_argument("--method", choices=METHODS, default="both", help="default both")
+    p.add_argument(
+        "--criterion",
+        choices=("lsq", "minimax"),
+        default="lsq",
+        help="fit criterion: least squares over the frame or smallest max error (default lsq)",
+    )
+    p.add_argument(
+        "--direction",
+        choices=("distortion", "correction"),
+        help="direction of the given model (default: correction for mm, distortion for px)",
+    )
+    p.add_argument("--json", action="store_true", help="print JSON instead of the table")
+    p.add_argument("--plot", metavar="FILE.png", help="residual plots (needs matplotlib)")
+
+
+def _frame(a: argparse.Namespace) -> tuple[Frame, str]:
+    w, h = a.frame
+    if a.units == "mm":
+        if a.focal is not None:
+            raise InvertError("--focal goes with --units px; with mm give --pixel-size")
+        return Frame(w, h, center=a.center, pixel_size=a.pixel_size), "mm"
+    if a.focal is None or not a.focal > 0:
+        raise InvertError("--units px needs --focal F (the focal length in pixels, > 0)")
+    if a.pixel_size is not None:
+        raise InvertError("--pixel-size goes with --units mm; with px the pixel is 1/--focal")
+    f = a.focal
+    center = None if a.center is None else (a.center[0] / f, a.center[1] / f)
+    return Frame(w / f, h / f, center=center, pixel_size=1 / f), "normalized"
+
+
+def _inverses(
+    a: argparse.Namespace, model: Brown, frame: Frame
+) -> dict[str, tuple[Brown, InverseReport]]:
+    out: dict[str, tuple[Brown, InverseReport]] = {}
+    if a.method in ("series", "both"):
+        if model.p:
+            raise InvertError("the series inverts a radial model; drop --p or use --method fit")
+        s = series_inverse(model, a.order)
+        out["series"] = (s, inverse_report(model, s, frame))
+    if a.method in ("fit", "both"):
+        out[f"fit ({a.criterion})"] = fit_inverse(model, frame, a.order, a.criterion)
+    return out
+
+
+def _finite(v: float) -> float | None:
+    return v if math.isfinite(v) else None
+
+
+def run(a: argparse.Namespace) -> int:
+    if isinstance(a.order, int) and a.order < 1:
+        raise InvertError(f"--order must be at least 1, got {a.order}")
+    frame, unit = _frame(a)
+    direction = a.direction or DEFAULT_DIRECTION[a.units]
+    model = Brown(k=a.k, p=a.p or (), direction=direction)
+    results = _inverses(a, model, frame)
+    conv = series_convergence_radius(model.k)
+    first = next(iter(results.values()))[1]
+    warnings = list(first.warnings)
+    if "series" in results and (w := results["series"][1].series_warning()):
+        warnings.append(w)
+    px = "px" if frame.pixel_size is not None else unit
+    if a.json:
+        doc = {
+            "model": {
+                "k": list(model.k),
+                "p": list(model.p),
+                "direction": direction,
+                "units": unit,
+            },
+            "frame": {
+                "width": frame.width,
+                "height": frame.height,
+                "center": list(frame.origin),
+                "pixel_size": frame.pixel_size,
+                "corner_radius": frame.corner_radius,
+            },
+            "inverse_input_radius": first.inverse_input_radius,
+            "convergence_radius": _finite(conv),
+            "invertible_radius": _finite(model.invertible_radius),
+            "residual_units": px,
+            "methods": {
+                name: {
+                    "k": list(inv.k),
+                    "p": list(inv.p),
+                    "direction": inv.direction,
+                    "report": {
+                        key: (_finite(v) if isinstance(v, float) else v)
+                        for key, v in rep.as_dict().items()
+                        if key
+                        in (
+                            "mean_px",
+                            "p99_px",
+                            "max_px",
+                            "share_below_0_2px",
+                            "share_below_1px",
+                            "n_points",
+                            "n_failed",
+                            "worst_point",
+                        )
+                    },
+                }
+                for name, (inv, rep) in results.items()
+            },
+            "warnings": warnings,
+        }
+        print(json.dumps(doc, indent=2))
+    else:
+        print(_table(model, frame, unit, px, conv, first, results))
+        for w in warnings:
+            print(f"warning: {w}", file=sys.stderr)
+    if a.plot:
+        from .plots import plot_inverse_residuals
+
+        plot_inverse_residuals(
+            model, frame, {n: inv for n, (inv, _) in results.items()}, a.plot, px
+        )
+        print(f"wrote {a.plot}", file=sys.stderr)
+    return 0
+
+
+def _table(
+    model: Brown,
+    frame: Frame,
+    unit: str,
+    px: str,
+    conv: float,
+    first: InverseReport,
+    results: dict[str, tuple[Brown, InverseReport]],
+) -> str:
+    u = "" if unit == "normalized" else f" {unit}"
+    w_px, h_px = frame.size_px
+    cx, cy = frame.origin
+    lines = [
+        f"model: {model.direction} k = {' '.join(f'{v:.6g}' for v in model.k)}"
+        + (f", p = {' '.join(f'{v:.6g}' for v in model.p)}" if model.p else "")
+        + f" ({unit} units)",
+        f"frame: {frame.width:.6g} × {frame.height:.6g}{u}"
+        + (f" ({w_px:.0f} × {h_px:.0f} px)" if frame.pixel_size else "")
+        + f", centre of distortion ({cx:.6g}, {cy:.6g}){u}",
+        f"frame corner radius      {frame.corner_radius:.6g}{u}",
+        f"inverse used up to       {first.inverse_input_radius:.6g}{u}",
+        f"series convergence radius {conv:.6g}{u}",
+        f"model fold (invertible)  {model.invertible_radius:.6g}{u}",
+        "",
+    ]
+    names = list(results)
+    width = 24
+    lines.append(f"{'':<14}" + "".join(f"{n:>{width}}" for n in names))
+    n_k = max(len(inv.k) for inv, _ in results.values())
+    for i in range(n_k):
+        row = [inv.k[i] if i < len(inv.k) else math.nan for inv, _ in results.values()]
+        lines.append(f"{'k' + str(i + 1):<14}" + "".join(f"{v:>{width}.12g}" for v in row))
+    if any(inv.p for inv, _ in results.values()):
+        for i in range(2):
+            row = [inv.p[i] if inv.p else 0.0 for inv, _ in results.values()]
+            lines.append(f"{'p' + str(i + 1):<14}" + "".join(f"{v:>{width}.12g}" for v in row))
+    stats = [
+        (f"mean {px}", lambda r: f"{r.mean_px:.3g}"),
+        (f"p99 {px}", lambda r: f"{r.p99_px:.3g}"),
+        (f"max {px}", lambda r: f"{r.max_px:.3g}"),
+        (f"< 0.2 {px}", lambda r: f"{100 * r.share_below_0_2px:.2f} %"),
+        (f"< 1 {px}", lambda r: f"{100 * r.share_below_1px:.2f} %"),
+    ]
+    for label, fmt in stats:
+        lines.append(
+            f"{label:<14}" + "".join(f"{fmt(rep):>{width}}" for _, rep in results.values())
+        )
+    lines.append(
+        f"({first.n_points} frame points; direction of the inverse: "
+        f"{next(iter(results.values()))[0].direction})"
+    )
+    return "\n".join(lines)

@@ -1,0 +1,47 @@
+"""``lensdist study NAME``: reproduce a paper's tables and figures, ours beside theirs."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from typing import Any
+
+
+def add_parser(sub: Any) -> None:
+    p = sub.add_parser(
+        "study",
+        help="reproduce a paper's tables and figures",
+        description="Reproduce the tables and figures of the papers lensdist implements, "
+        "each of our numbers next to the paper's.",
+    )
+    studies = p.add_subparsers(dest="study", required=True, metavar="STUDY")
+    d = studies.add_parser(
+        "drap",
+        help="Drap & Lefèvre 2016: inverse series, Tables 1-5, Figs. 4-5, Algorithm 1",
+        description="Drap & Lefèvre (2016), the exact inverse of radial distortion: Table 1 and "
+        "4 inverse coefficients, Table 2's 10,000-fold loop, Table 3 and Fig. 4/5 residuals on "
+        "the Nikon D700, Algorithm 1's iterations, the Wild P32's eccentric centre (Table 5), "
+        "and the frame-optimal inverses beside the series.",
+    )
+    d.add_argument("--format", choices=("markdown", "csv"), default="markdown")
+    d.add_argument("-o", "--output", help="write the table here instead of stdout")
+    d.add_argument("--plot", metavar="FILE.png", help="Fig. 4 / 5-style plots (needs matplotlib)")
+    d.add_argument("--loops", type=int, default=10_000, help="Table 2's loop count (10,000)")
+
+
+def run(a: argparse.Namespace) -> int:
+    from .studies import drap
+
+    if a.loops < 1:
+        raise ValueError(f"--loops must be at least 1, got {a.loops}")
+    rows = drap.run(a.loops)
+    text = drap.to_csv(rows) if a.format == "csv" else drap.to_markdown(rows) + "\n"
+    if a.output:
+        with open(a.output, "w", encoding="utf-8") as f:
+            f.write(text)
+    else:
+        sys.stdout.write(text)
+    if a.plot:
+        drap.plot(a.plot)
+        print(f"wrote {a.plot}", file=sys.stderr)
+    return 0

@@ -1,0 +1,1 @@
+"""Reproductions of the papers lensdist implements, one module per paper."""
