@@ -117,7 +117,8 @@ def test_study_drap_csv(tmp_path):
 def test_study_drap_markdown(capsys):
     assert main(["study", "drap", "--loops", "10"]) == 0
     out = capsys.readouterr().out
-    assert "### Table 1" in out and "### Algorithm 1" in out and "| quantity | ours | paper |" in out
+    assert "### Table 1" in out and "### Algorithm 1" in out
+    assert "| quantity | ours | paper | note |" in out
 
 
 def test_algorithm_1_needs_more_iterations_than_newton():

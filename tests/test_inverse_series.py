@@ -9,6 +9,7 @@ from fractions import Fraction
 
 import numpy as np
 import pytest
+import sympy
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -95,7 +96,6 @@ def test_symbolic_export():
     assert str(series[1]) == "3*k1^2 - k2"
     assert series[2].latex() == "-12 k_{1}^{3} + 8 k_{1} k_{2} - k_{3}"
     assert str(series).splitlines()[0] == "b1 = -k1"
-    import sympy
     k1, k2, k3, k4 = sympy.symbols("k1:5")
     assert (
         sympy.expand(

@@ -1,6 +1,9 @@
 //! The inverse series against the paper's own recurrence (Proposition 1, eq. 9) and the
 //! Fuss–Catalan numbers of the one-coefficient case.
 
+// The recurrences index several series in lockstep, as the paper writes them.
+#![allow(clippy::needless_range_loop)]
+
 use lensdist_core::series::{inverse_series, radial_factor};
 use proptest::prelude::*;
 
