@@ -38,8 +38,8 @@ def test_d700_side_by_side(capsys):
     assert main([*D700_ARGS, "--method", "both"]) == 0
     out, err = capsys.readouterr()
     assert "series" in out and "fit (lsq)" in out
-    assert "series convergence radius 22.0366 mm" in out
-    assert "frame corner radius      21.6333 mm" in out
+    assert "series convergence radius  22.0366 mm" in out
+    assert "frame corner radius        21.6333 mm" in out
     # b7 of the series is Appendix C's, not Table 1's printed value.
     assert "-1.27199307702e-21" in out
     assert "past the series' radius of convergence" in err

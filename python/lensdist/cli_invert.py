@@ -196,10 +196,15 @@ def _table(
         f"frame: {frame.width:.6g} × {frame.height:.6g}{u}"
         + (f" ({w_px:.0f} × {h_px:.0f} px)" if frame.pixel_size else "")
         + f", centre of distortion ({cx:.6g}, {cy:.6g}){u}",
-        f"frame corner radius      {frame.corner_radius:.6g}{u}",
-        f"inverse used up to       {first.inverse_input_radius:.6g}{u}",
-        f"series convergence radius {conv:.6g}{u}",
-        f"model fold (invertible)  {model.invertible_radius:.6g}{u}",
+        f"{'frame corner radius':<27}{frame.corner_radius:.6g}{u}",
+        f"{'inverse used up to':<27}{first.inverse_input_radius:.6g}{u}",
+        f"{'series convergence radius':<27}{conv:.6g}{u}",
+        f"{'model fold':<27}"
+        + (
+            f"{model.invertible_radius:.6g}{u}"
+            if math.isfinite(model.invertible_radius)
+            else "none"
+        ),
         "",
     ]
     names = list(results)
