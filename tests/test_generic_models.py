@@ -29,7 +29,7 @@ IDS = [f"{n}/{label}" for n, label, _, _ in CASES]
 
 
 def test_every_registered_model_has_examples():
-    assert ld.models() == ["brown"]
+    assert ld.models()[0] == "brown" and len(ld.models()) == len(set(ld.models()))
     for name in ld.models():
         assert _core.examples(name), name
 
@@ -68,18 +68,21 @@ def test_round_trip_centre_border_grid(name, label, model, radius):
 def test_jacobians_against_central_differences(name, label, model, radius):
     r = _radius(model, radius)
     x = _fixed_points(r)[::5]
-    h = 1e-6 * max(1.0, r)
+    # At the centre, maps with odd powers of |p| are only C¹ (central differences are off
+    # by O(h f'(0))): that point gets a smaller step.
+    centre = np.all(x == 0, axis=1, keepdims=True)
+    h = np.where(centre, 1e-8, 1e-6) * max(1.0, r)
     j = model.jacobian(x, wrt="point")
     assert j.shape == (len(x), 2, 2)
     for col in range(2):
-        e = np.zeros(2)
-        e[col] = h
-        fd = (model.direct(x + e) - model.direct(x - e)) / (2 * h)
+        e = np.zeros((1, 2))
+        e[0, col] = 1.0
+        fd = (model.direct(x + h * e) - model.direct(x - h * e)) / (2 * h)
         scale = max(1.0, np.abs(j).max())
         assert np.abs(fd - j[:, :, col]).max() <= CENTRAL_DIFF_TOL * scale
     jp = model.jacobian(x, wrt="params")
     assert jp.shape == (len(x), 2, len(model.params))
-    pscale = max(1.0, np.abs(jp).max())
+    pscale = max(1.0, np.abs(jp).max(initial=0.0))
     for i, v in enumerate(model.params):
         hp = 1e-6 * max(abs(v), 1e-3)
         shifted = []

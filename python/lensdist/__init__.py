@@ -8,7 +8,7 @@
 from __future__ import annotations
 
 from . import _core
-from ._model import Model
+from ._model import Model, RegistryModel
 from .brown import Brown
 from .camera import distort_pixels, undistort_pixels
 from .frame import Frame
@@ -21,13 +21,14 @@ from .series import (
     inverse_series_symbolic,
     series_convergence_radius,
 )
+from .zoo import ModelInfo, model, registry
 
 __version__ = "0.1.0"
 
 
 def models() -> list[str]:
     """Names of the registered models."""
-    return [name for name, _, _ in _core.models()]
+    return [name for name, *_ in _core.models()]
 
 
 __all__ = [
@@ -36,7 +37,9 @@ __all__ = [
     "IntPolynomial",
     "InverseReport",
     "Model",
+    "ModelInfo",
     "PointInfo",
+    "RegistryModel",
     "Status",
     "SymbolicSeries",
     "__version__",
@@ -45,7 +48,9 @@ __all__ = [
     "inverse_report",
     "inverse_series",
     "inverse_series_symbolic",
+    "model",
     "models",
+    "registry",
     "series_convergence_radius",
     "series_inverse",
     "undistort_pixels",

@@ -22,6 +22,27 @@ Affine = tuple[float, float, float, float, float, float]
 DEFAULT_MAX_ITERATIONS = 100
 
 
+def compose(outer: Affine | None, inner: Affine | None) -> Affine | None:
+    """The affine map ``outer ∘ inner`` (``None`` is the identity)."""
+    if inner is None:
+        return outer
+    if outer is None:
+        return inner
+    a, b = outer, inner
+    return (
+        a[0] * b[0] + a[1] * b[3],
+        a[0] * b[1] + a[1] * b[4],
+        a[0] * b[2] + a[1] * b[5] + a[2],
+        a[3] * b[0] + a[4] * b[3],
+        a[3] * b[1] + a[4] * b[4],
+        a[3] * b[2] + a[4] * b[5] + a[5],
+    )
+
+
+def shift(dx: float, dy: float) -> Affine:
+    return (1.0, 0.0, dx, 0.0, 1.0, dy)
+
+
 def check_direction(direction: str) -> str:
     if direction not in DIRECTIONS:
         raise ValueError(f'direction must be "distortion" or "correction", got {direction!r}')
@@ -38,6 +59,9 @@ class Model:
 
     registry_name: ClassVar[str]
     direction: str
+    #: The centre of distortion in the caller's coordinates; ``None`` is the origin. The
+    #: model's formula runs on coordinates relative to it.
+    center: tuple[float, float] | None = None
 
     # Subclasses provide these two.
     def layout(self) -> dict[str, int]:
@@ -146,6 +170,8 @@ class Model:
         """Jacobian of the model's own formula: ``(..., 2, 2)`` with respect to the point
         (``wrt="point"``) or ``(..., 2, P)`` with respect to ``params`` (``wrt="params"``)."""
         flat, shape = as_points(xy)
+        if self.center is not None:
+            flat = flat - np.asarray(self.center)
         out = _core.jacobian(*self._spec(), flat, wrt, resolve_threads(threads))
         cols = 2 if wrt == "point" else len(self.params)
         return np.asarray(out).reshape((*shape[:-1], 2, cols))
@@ -164,6 +190,10 @@ class Model:
     ) -> Points | tuple[Points, PointInfo]:
         flat, shape = as_points(xy, what)
         nthreads = resolve_threads(threads)
+        if self.center is not None:
+            cx, cy = self.center
+            pre = compose(shift(-cx, -cy), pre)
+            post = compose(post, shift(cx, cy))
         lead = shape[:-1]
         if inverse:
             out, status, iterations, residual = _core.inverse(
@@ -203,12 +233,18 @@ class RegistryModel(Model):
     layout_counts: Mapping[str, int]
     values: Sequence[float]
     direction: str = "distortion"
+    center: tuple[float, float] | None = None
     _param_specs: Any = field(default=None, init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "layout_counts", dict(self.layout_counts))
         object.__setattr__(self, "values", as_coeffs(self.values, f"{self.name} params"))
         check_direction(self.direction)
+        if self.center is not None:
+            c = as_coeffs(self.center, f"{self.name} center")
+            if len(c) != 2:
+                raise ValueError(f"{self.name} center: expected (cx, cy), got {len(c)} values")
+            object.__setattr__(self, "center", (c[0], c[1]))
         self._validate()
 
     @property
@@ -223,4 +259,6 @@ class RegistryModel(Model):
         return np.array(self.values, np.float64)
 
     def __hash__(self) -> int:
-        return hash((self.name, tuple(sorted(self.layout_counts.items())), self.values))
+        return hash(
+            (self.name, tuple(sorted(self.layout_counts.items())), self.values, self.center)
+        )

@@ -194,6 +194,14 @@ pub fn invert_block<M: Model>(
     out: &mut [[f64; 2]; BLOCK],
     info: &mut [PointInfo; BLOCK],
 ) {
+    if m.has_closed_form_inverse() {
+        for l in 0..BLOCK {
+            let (xl, il) = invert_point(m, dp, q[l], opts);
+            out[l] = xl;
+            info[l] = il;
+        }
+        return;
+    }
     let mut qx = Lanes([0.0; BLOCK]);
     let mut qy = Lanes([0.0; BLOCK]);
     for l in 0..BLOCK {

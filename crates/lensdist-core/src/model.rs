@@ -112,6 +112,17 @@ pub trait Model: Send + Sync + Clone + 'static {
     const SUMMARY: &'static str;
     /// The group names of the layout, e.g. `["k", "d", "p", "s", "tilt"]` for Brown.
     const LAYOUT_KEYS: &'static [&'static str];
+    /// The direction the model's formula is usually given in (users may pick either).
+    const DEFAULT_DIRECTION: Direction = Direction::Distortion;
+
+    /// The layout of a parameter vector of length `n`, for models whose layout follows
+    /// from the count (a polynomial of some order, a fixed set of coefficients).
+    fn layout_for_count(n: usize) -> Result<Layout, ModelError> {
+        Err(ModelError(format!(
+            "{}: the layout cannot be inferred from {n} parameters; give it explicitly",
+            Self::NAME
+        )))
+    }
 
     /// Builds the model from its layout (how many parameters of each group) and values.
     fn from_layout(direction: Direction, layout: &Layout, params: Vec<f64>) -> Result<Self, ModelError>;
@@ -162,9 +173,16 @@ pub trait Model: Send + Sync + Clone + 'static {
         (f, j)
     }
 
-    /// An exact inverse of the direct map, where the model has one.
+    /// An exact inverse of the direct map, where the model has one: `Some(NaN, NaN)` when
+    /// the point has no admissible preimage.
     fn closed_form_inverse(&self, _q: [f64; 2]) -> Option<[f64; 2]> {
         None
+    }
+
+    /// Whether `closed_form_inverse` answers every point (then the block kernels skip
+    /// Newton).
+    fn has_closed_form_inverse(&self) -> bool {
+        false
     }
 
     /// The starting point of the Newton inversion.

@@ -5,9 +5,41 @@ use crate::domain;
 use crate::invert::{InverseOptions, PointInfo};
 use crate::model::{Direction, Example, Layout, Model, ModelError, ParamSpec};
 use crate::models::brown::Brown;
+use crate::models::division::Division;
+use crate::models::fitzgibbon::Fitzgibbon;
+use crate::models::fov::Fov;
+use crate::models::kannala_brandt::KannalaBrandt;
+use crate::models::ma::Ma;
+use crate::models::mallon::Mallon;
+use crate::models::polynomial::Polynomial;
+use crate::models::radial::Radial;
+use crate::models::rational::Rational;
 
 /// Every registered model.
-pub static REGISTRY: &[ModelEntry] = &[ModelEntry::of::<Brown>()];
+pub static REGISTRY: &[ModelEntry] = &[
+    ModelEntry::of::<Brown>(),
+    ModelEntry::of::<Radial>(),
+    ModelEntry::of::<Division>(),
+    ModelEntry::of::<Fov>(),
+    ModelEntry::of::<Polynomial>(),
+    ModelEntry::of::<Rational>(),
+    ModelEntry::of::<Ma<0>>(),
+    ModelEntry::of::<Ma<1>>(),
+    ModelEntry::of::<Ma<2>>(),
+    ModelEntry::of::<Ma<3>>(),
+    ModelEntry::of::<Ma<4>>(),
+    ModelEntry::of::<Ma<5>>(),
+    ModelEntry::of::<Ma<6>>(),
+    ModelEntry::of::<Ma<7>>(),
+    ModelEntry::of::<Ma<8>>(),
+    ModelEntry::of::<Ma<9>>(),
+    ModelEntry::of::<Mallon<2>>(),
+    ModelEntry::of::<Mallon<3>>(),
+    ModelEntry::of::<Mallon<4>>(),
+    ModelEntry::of::<Mallon<5>>(),
+    ModelEntry::of::<Fitzgibbon>(),
+    ModelEntry::of::<KannalaBrandt>(),
+];
 
 /// Builds a model from its direction, layout and parameter values.
 pub type BuildFn = fn(Direction, &Layout, Vec<f64>) -> Result<Box<dyn DynModel>, ModelError>;
@@ -19,6 +51,8 @@ pub struct ModelEntry {
     pub layout_keys: &'static [&'static str],
     pub build: BuildFn,
     pub examples: fn() -> Vec<Example>,
+    pub default_direction: Direction,
+    pub layout_for_count: fn(usize) -> Result<Layout, ModelError>,
 }
 
 impl ModelEntry {
@@ -29,6 +63,8 @@ impl ModelEntry {
             layout_keys: M::LAYOUT_KEYS,
             build: build_erased::<M>,
             examples: M::examples,
+            default_direction: M::DEFAULT_DIRECTION,
+            layout_for_count: M::layout_for_count,
         }
     }
 }

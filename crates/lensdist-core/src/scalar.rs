@@ -31,6 +31,19 @@ pub trait Real:
     fn recip(self) -> Self {
         Self::cst(1.0) / self
     }
+    fn tan(self) -> Self {
+        self.sin() / self.cos()
+    }
+    /// √self, but 0 with zero derivative at 0: a radius |p| = √(x² + y²) whose derivative
+    /// 1/(2√0) would otherwise turn the Jacobian at the centre into NaN. Maps written as
+    /// p·f(|p|) are differentiable there all the same (∂(x f)/∂x = f(0)).
+    fn sqrt_or_zero(self) -> Self {
+        if self.re() == 0.0 {
+            Self::cst(0.0)
+        } else {
+            self.sqrt()
+        }
+    }
 }
 
 impl Real for f64 {
@@ -315,6 +328,11 @@ impl<const L: usize> Real for Lanes<L> {
     #[inline(always)]
     fn atan(self) -> Self {
         self.each(f64::atan)
+    }
+    #[inline(always)]
+    fn sqrt_or_zero(self) -> Self {
+        // Lanes carry no derivatives: a plain per-lane root.
+        self.each(f64::sqrt)
     }
 }
 

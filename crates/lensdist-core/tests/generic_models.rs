@@ -120,7 +120,9 @@ fn check_jacobians(c: &Case, x: [f64; 2]) {
             jd[k]
         );
     }
-    let h = 1e-6 * c.radius.max(1.0);
+    // At the centre, models with odd powers of |p| (radial, Ma #1, …) are only C¹: the
+    // central difference is off by O(h f'(0)) there, so it takes a smaller step.
+    let h = if x == [0.0, 0.0] { 1e-8 } else { 1e-6 } * c.radius.max(1.0);
     for col in 0..2 {
         let mut a = x;
         let mut b = x;

@@ -31,9 +31,9 @@ fn points<'a>(pts: &'a PyReadonlyArray2<'_, f64>) -> PyResult<&'a [f64]> {
         .map_err(|_| PyValueError::new_err("expected a C-contiguous (N, 2) float64 array"))
 }
 
-/// `[(name, summary, layout_keys)]` for every registered model.
+/// `[(name, summary, layout_keys, default_direction)]` for every registered model.
 #[pyfunction]
-fn models() -> Vec<(String, String, Vec<String>)> {
+fn models() -> Vec<(String, String, Vec<String>, String)> {
     REGISTRY
         .iter()
         .map(|e| {
@@ -41,9 +41,19 @@ fn models() -> Vec<(String, String, Vec<String>)> {
                 e.name.to_string(),
                 e.summary.to_string(),
                 e.layout_keys.iter().map(|s| s.to_string()).collect(),
+                e.default_direction.as_str().to_string(),
             )
         })
         .collect()
+}
+
+/// The layout of a model's parameter vector of length `n`.
+#[pyfunction]
+fn layout_for(name: &str, n: usize) -> PyResult<BTreeMap<String, usize>> {
+    let entry = lensdist_core::registry::entry(name).map_err(|e| PyValueError::new_err(e.0))?;
+    (entry.layout_for_count)(n)
+        .map(|l| l.0)
+        .map_err(|e| PyValueError::new_err(e.0))
 }
 
 /// One model's example parameter sets, as the shared test suite uses them:
@@ -208,18 +218,19 @@ fn jacobian<'py>(
     let m = build(name, direction, layout, params)?;
     let src = points(&pts)?;
     let n = src.len() / 2;
-    let per_point = match wrt {
-        "point" => 4,
-        "params" => 2 * m.params().len(),
+    let by_point = match wrt {
+        "point" => true,
+        "params" => false,
         other => {
             return Err(PyValueError::new_err(format!(
                 "wrt must be \"point\" or \"params\", got {other:?}"
             )))
         }
     };
+    let per_point = if by_point { 4 } else { 2 * m.params().len() };
     let out = py.detach(|| {
         let mut out = vec![0.0; n * per_point];
-        if per_point == 4 {
+        if by_point {
             m.jacobian_point(src, &mut out, threads);
         } else {
             m.jacobian_params(src, &mut out, threads);
@@ -238,6 +249,7 @@ fn inverse_series(k: Vec<f64>, order: usize) -> Vec<f64> {
 #[pymodule]
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(models, m)?)?;
+    m.add_function(wrap_pyfunction!(layout_for, m)?)?;
     m.add_function(wrap_pyfunction!(describe, m)?)?;
     m.add_function(wrap_pyfunction!(examples, m)?)?;
     m.add_function(wrap_pyfunction!(invertible_radius, m)?)?;

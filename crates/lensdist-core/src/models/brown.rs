@@ -16,6 +16,7 @@
 //! coordinates: k_i and d_i in L^-2i, p1 p2 s1 s3 in L^-1, p3 in L^-2, p4 in L^-4,
 //! s2 s4 in L^-3, τ in radians.
 
+use super::common::{cauchy_root_bound, poly_add, poly_deriv, poly_mul};
 use crate::model::{Direction, Example, LaneJac, Layout, Model, ModelError, ParamSpec, BLOCK};
 use crate::scalar::{poly1, poly1_with_derivative, Dual, Lanes, Real};
 
@@ -224,45 +225,6 @@ impl Brown {
             num / poly1(d, r2)
         }
     }
-}
-
-/// Largest modulus of a root of `a[0] + a[1] s + …` (Cauchy's bound); 0 when constant.
-fn cauchy_root_bound(a: &[f64]) -> f64 {
-    let Some(n) = a.iter().rposition(|&c| c != 0.0) else {
-        return 0.0;
-    };
-    if n == 0 {
-        return 0.0;
-    }
-    1.0 + a[..n].iter().map(|c| (c / a[n]).abs()).fold(0.0, f64::max)
-}
-
-fn poly_mul(a: &[f64], b: &[f64]) -> Vec<f64> {
-    let mut out = vec![0.0; a.len() + b.len() - 1];
-    for (i, x) in a.iter().enumerate() {
-        for (j, y) in b.iter().enumerate() {
-            out[i + j] += x * y;
-        }
-    }
-    out
-}
-
-fn poly_deriv(a: &[f64]) -> Vec<f64> {
-    if a.len() <= 1 {
-        return vec![0.0];
-    }
-    a.iter().enumerate().skip(1).map(|(i, c)| i as f64 * c).collect()
-}
-
-fn poly_add(a: &[f64], b: &[f64], scale_b: f64) -> Vec<f64> {
-    let mut out = vec![0.0; a.len().max(b.len())];
-    for (i, x) in a.iter().enumerate() {
-        out[i] += x;
-    }
-    for (i, y) in b.iter().enumerate() {
-        out[i] += scale_b * y;
-    }
-    out
 }
 
 impl Model for Brown {

@@ -1,3 +1,15 @@
 //! One file per model family; each is listed once in [`crate::registry::REGISTRY`].
 
+pub(crate) mod common;
+
 pub mod brown;
+pub mod division;
+pub mod fitzgibbon;
+pub mod fov;
+pub mod kannala_brandt;
+pub mod ma;
+pub mod mallon;
+pub mod polynomial;
+pub mod radial;
+pub mod rational;
+pub(crate) mod roots;

@@ -1,0 +1,128 @@
+//! What several model files share: parameter checks, polynomial helpers and the scan
+//! limit of a radial profile.
+
+use crate::model::{Layout, ModelError, ParamSpec};
+use crate::scalar::Real;
+
+/// `c0 + c1 r + c2 r² + …` by Horner, in the parameters' scalar type.
+#[inline(always)]
+pub(crate) fn horner<T: Real>(c: &[T], r: T) -> T {
+    let mut acc = T::cst(0.0);
+    for &ci in c.iter().rev() {
+        acc = acc * r + ci;
+    }
+    acc
+}
+
+/// `p · f`: the radial displacement of every radially symmetric model.
+#[inline(always)]
+pub(crate) fn scale<T: Real>(p: [T; 2], f: T) -> [T; 2] {
+    [p[0] * f, p[1] * f]
+}
+
+/// |p| with a zero derivative at the centre (see [`Real::sqrt_or_zero`]).
+#[inline(always)]
+pub(crate) fn radius<T: Real>(p: [T; 2]) -> T {
+    (p[0] * p[0] + p[1] * p[1]).sqrt_or_zero()
+}
+
+/// `prefix1..prefixN` (or from `first`).
+pub(crate) fn numbered(prefix: &str, first: usize, n: usize) -> Vec<String> {
+    (first..first + n).map(|i| format!("{prefix}{i}")).collect()
+}
+
+/// Checks the parameter count and finiteness; errors name the model and the parameter.
+pub(crate) fn check_params(model: &str, names: &[String], params: &[f64]) -> Result<(), ModelError> {
+    if params.len() != names.len() {
+        return Err(ModelError(format!(
+            "{model}: expected {} parameters ({}), got {}",
+            names.len(),
+            names.join(", "),
+            params.len()
+        )));
+    }
+    if let Some(i) = params.iter().position(|v| !v.is_finite()) {
+        return Err(ModelError(format!(
+            "{model}: parameter {} is {}, not a finite number",
+            names[i], params[i]
+        )));
+    }
+    Ok(())
+}
+
+/// Specs from names and units.
+pub(crate) fn specs(names: Vec<String>, units: Vec<String>) -> Vec<ParamSpec> {
+    names
+        .into_iter()
+        .zip(units)
+        .map(|(n, u)| ParamSpec::new(n, u))
+        .collect()
+}
+
+/// The single group `key` of a layout, checked against the model's groups.
+pub(crate) fn single_group(model: &str, layout: &Layout, key: &str) -> Result<usize, ModelError> {
+    layout.check_keys(model, &[key])?;
+    Ok(layout.get(key))
+}
+
+/// Largest modulus of a root of `a[0] + a[1] s + …` (Cauchy's bound); 0 when constant.
+pub(crate) fn cauchy_root_bound(a: &[f64]) -> f64 {
+    let Some(n) = a.iter().rposition(|&c| c != 0.0) else {
+        return 0.0;
+    };
+    if n == 0 {
+        return 0.0;
+    }
+    1.0 + a[..n].iter().map(|c| (c / a[n]).abs()).fold(0.0, f64::max)
+}
+
+pub(crate) fn poly_mul(a: &[f64], b: &[f64]) -> Vec<f64> {
+    let mut out = vec![0.0; a.len() + b.len() - 1];
+    for (i, x) in a.iter().enumerate() {
+        for (j, y) in b.iter().enumerate() {
+            out[i + j] += x * y;
+        }
+    }
+    out
+}
+
+pub(crate) fn poly_deriv(a: &[f64]) -> Vec<f64> {
+    if a.len() <= 1 {
+        return vec![0.0];
+    }
+    a.iter().enumerate().skip(1).map(|(i, c)| i as f64 * c).collect()
+}
+
+pub(crate) fn poly_add(a: &[f64], b: &[f64], scale_b: f64) -> Vec<f64> {
+    let mut out = vec![0.0; a.len().max(b.len())];
+    for (i, x) in a.iter().enumerate() {
+        out[i] += x;
+    }
+    for (i, y) in b.iter().enumerate() {
+        out[i] += scale_b * y;
+    }
+    out
+}
+
+/// A radius past every fold and pole of g(r) = r N(r) / D(r) (N, D ascending in r): the
+/// larger of Cauchy's bounds on the roots of the numerator of g′, (N + r N′) D − r N D′,
+/// and on those of D. Rigorous, since a fold needs g′ = 0 and a pole needs D = 0.
+pub(crate) fn radial_fold_bound(num: &[f64], den: &[f64]) -> f64 {
+    let rn = poly_mul(&[0.0, 1.0], num);
+    let dg = poly_add(&poly_mul(&poly_deriv(&rn), den), &poly_mul(&rn, &poly_deriv(den)), -1.0);
+    cauchy_root_bound(&dg).max(cauchy_root_bound(den))
+}
+
+/// Ten times the radius at which the strongest term of degree d ≥ 2 (coefficient size
+/// `sizes[d]`) reaches the size of the linear part `linear`: past it the map is dominated
+/// by its nonlinear terms and is not used as a lens model. A heuristic, as for Brown's
+/// non-radial terms; the fold scan within it is exact.
+pub(crate) fn nonlinear_reach(linear: f64, sizes: &[f64]) -> f64 {
+    let mut reach = f64::INFINITY;
+    for (d, &a) in sizes.iter().enumerate().skip(2) {
+        if a > 0.0 {
+            reach = reach.min((linear / a).powf(1.0 / (d - 1) as f64));
+        }
+    }
+    10.0 * reach
+}

@@ -1,0 +1,101 @@
+//! Fitzgibbon's one-parameter division model, with its closed-form inverse:
+//!
+//! ```text
+//! p_u = p_d / (1 + λ r_d²)                   (the direct map: a correction model)
+//! p_d = p_u · 2 / (1 + √(1 − 4 λ r_u²))       (its inverse; none where 4 λ r_u² > 1)
+//! ```
+//!
+//! λ in L^-2. The inverse is the root of λ r_u r_d² − r_d + r_u = 0 that tends to r_u as
+//! λ → 0, written without cancellation; it exists up to the fold r_d = 1/√λ (λ > 0).
+
+use super::common::{check_params, radial_fold_bound, scale, specs};
+use crate::model::{Direction, Example, Layout, Model, ModelError, ParamSpec};
+use crate::scalar::Real;
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct Fitzgibbon {
+    direction: Direction,
+    params: Vec<f64>,
+}
+
+impl Model for Fitzgibbon {
+    const NAME: &'static str = "fitzgibbon";
+    const SUMMARY: &'static str = "Fitzgibbon's division model p_u = p_d / (1 + λ r_d²), closed-form inverse";
+    const LAYOUT_KEYS: &'static [&'static str] = &["lambda"];
+    const DEFAULT_DIRECTION: Direction = Direction::Correction;
+
+    fn from_layout(direction: Direction, layout: &Layout, params: Vec<f64>) -> Result<Self, ModelError> {
+        layout.check_keys(Self::NAME, Self::LAYOUT_KEYS)?;
+        if layout.get("lambda") != 1 {
+            return Err(ModelError(format!(
+                "fitzgibbon: has exactly one parameter λ, got layout lambda={}",
+                layout.get("lambda")
+            )));
+        }
+        check_params(Self::NAME, &["lambda".to_string()], &params)?;
+        Ok(Fitzgibbon { direction, params })
+    }
+
+    fn layout_for_count(n: usize) -> Result<Layout, ModelError> {
+        if n != 1 {
+            return Err(ModelError(format!("fitzgibbon: has exactly one parameter λ, got {n}")));
+        }
+        Ok(Layout::from_pairs(&[("lambda", 1)]))
+    }
+
+    fn examples() -> Vec<Example> {
+        let ex = |label, direction, lambda: f64, radius| Example {
+            label,
+            direction,
+            layout: Layout::from_pairs(&[("lambda", 1)]),
+            params: vec![lambda],
+            radius,
+        };
+        vec![
+            // Barrel correction (λ < 0 pushes distorted points outwards).
+            ex("barrel", Direction::Correction, -0.2, 1.2),
+            // λ > 0 folds at r = 1/√λ ≈ 0.707, inside the radius.
+            ex("folds", Direction::Correction, 2.0, 1.0),
+            ex("as-distortion", Direction::Distortion, 0.15, 1.0),
+        ]
+    }
+
+    fn direction(&self) -> Direction {
+        self.direction
+    }
+    fn layout(&self) -> Layout {
+        Layout::from_pairs(&[("lambda", 1)])
+    }
+    fn param_specs(&self) -> Vec<ParamSpec> {
+        specs(vec!["lambda".into()], vec!["L^-2".into()])
+    }
+    fn params(&self) -> &[f64] {
+        &self.params
+    }
+
+    #[inline(always)]
+    fn map<T: Real>(&self, c: &[T], p: [T; 2]) -> [T; 2] {
+        let s = p[0] * p[0] + p[1] * p[1];
+        scale(p, (c[0] * s + 1.0).recip())
+    }
+
+    fn radially_symmetric(&self) -> bool {
+        true
+    }
+    fn domain_scan_limit(&self) -> f64 {
+        radial_fold_bound(&[1.0], &[1.0, 0.0, self.params[0]])
+    }
+
+    fn has_closed_form_inverse(&self) -> bool {
+        true
+    }
+    fn closed_form_inverse(&self, q: [f64; 2]) -> Option<[f64; 2]> {
+        let s = q[0] * q[0] + q[1] * q[1];
+        let disc = 1.0 - 4.0 * self.params[0] * s;
+        if disc < 0.0 {
+            return Some([f64::NAN, f64::NAN]);
+        }
+        let f = 2.0 / (1.0 + disc.sqrt());
+        Some([q[0] * f, q[1] * f])
+    }
+}
