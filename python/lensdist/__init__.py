@@ -11,6 +11,7 @@ from . import _core
 from ._model import Model, RegistryModel
 from .brown import Brown
 from .camera import distort_pixels, undistort_pixels
+from .fit import FitResult, fit
 from .frame import Frame
 from .info import PointInfo, Status
 from .inverse_fit import InverseReport, fit_inverse, inverse_report, series_inverse
@@ -33,6 +34,7 @@ def models() -> list[str]:
 
 __all__ = [
     "Brown",
+    "FitResult",
     "Frame",
     "IntPolynomial",
     "InverseReport",
@@ -44,6 +46,7 @@ __all__ = [
     "SymbolicSeries",
     "__version__",
     "distort_pixels",
+    "fit",
     "fit_inverse",
     "inverse_report",
     "inverse_series",

@@ -1,0 +1,480 @@
+"""Fitting any registered model to point pairs (Grompone von Gioi et al., Secs. 3–4).
+
+``ld.fit(family, src, dst, order=…)`` finds the parameters whose direct map takes ``src``
+to ``dst``: with ``direction="distortion"`` src are ideal points and dst distorted ones, so
+the model's ``distort`` maps src to dst; with ``"correction"`` src are distorted and dst
+ideal, and its ``undistort`` does. The residuals are D_i = |model(src_i) − dst_i| with
+D̄ = √(Σ D_i² / M) and D∞ = max D_i (eqs. 15–16), in the units of the points.
+
+How (docs/fitting.md):
+- Families linear in their parameters (radial with a known centre, polynomial, Brown,
+  Kannala–Brandt, Ma #0–#3, Mallon eq. 2) are one linear least-squares solve. The design
+  matrix's columns are equilibrated (each scaled to unit norm: eq. 11's T₁, which for
+  monomials is the same as normalizing the coordinates, eq. 14) and solved by QR, never by
+  the normal equations, which square the condition number: stable to order 20.
+- The others, and any family with an unknown centre or homography, run Levenberg–Marquardt
+  (SciPy's MINPACK) on the geometric residual with the engine's analytic Jacobians (dual
+  numbers), raising the order one at a time from the previous solution; the rational model
+  starts from the lifted linear solution (Sec. 3.1).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import scipy.linalg
+from numpy.typing import NDArray
+from scipy.optimize import least_squares
+
+from . import _core
+from ._arrays import as_points
+from ._model import Model, RegistryModel, check_direction
+from .brown import Brown
+from .zoo import registry
+
+__all__ = ["FitResult", "fit", "n_params"]
+
+#: Families whose direct map is linear in the parameters (for given source points).
+LINEAR = frozenset(
+    {"radial", "polynomial", "brown", "kannala_brandt", "ma0", "ma1", "ma2", "ma3", "mallon2"}
+)
+#: Default order when none is given.
+DEFAULT_ORDER = {
+    "radial": 4,
+    "division": 4,
+    "fov": 3,
+    "polynomial": 3,
+    "rational": 2,
+    "brown": 3,
+    "kannala_brandt": 4,
+}
+#: Levenberg–Marquardt stops when the cost changes by less than this fraction (far below
+#: the 1e-8 px the studies resolve on kilopixel coordinates).
+LM_TOL = 1e-15
+#: Evaluations per LM run, times the number of parameters.
+LM_EVALS_PER_PARAM = 200
+#: Below this many points the engine runs on one thread: its workers' spin-wait would
+#: otherwise compete with BLAS's for the same cores between the many small calls of a fit.
+SINGLE_THREAD_BELOW = 50_000
+
+
+def _threads(n: int) -> int | None:
+    return 1 if n < SINGLE_THREAD_BELOW else None
+
+
+@dataclass(frozen=True)
+class FitResult:
+    """A fitted model with its residuals; maps points like the model itself."""
+
+    model: Model
+    mean_error: float
+    max_error: float
+    residuals: NDArray[np.float64] = field(repr=False)
+    homography: NDArray[np.float64] | None = field(default=None, repr=False)
+    evaluations: int = 0
+
+    @property
+    def d_mean(self) -> float:
+        """D̄ (eq. 15)."""
+        return self.mean_error
+
+    @property
+    def d_inf(self) -> float:
+        """D∞ (eq. 16)."""
+        return self.max_error
+
+    @property
+    def p99_error(self) -> float:
+        return float(np.percentile(self.residuals, 99))
+
+    def distort(self, xy: Any, **kw: Any) -> Any:
+        return self.model.distort(xy, **kw)
+
+    def undistort(self, xy: Any, **kw: Any) -> Any:
+        return self.model.undistort(xy, **kw)
+
+    def direct(self, xy: Any, **kw: Any) -> Any:
+        return self.model.direct(xy, **kw)
+
+
+def n_params(family: str, order: int) -> int:
+    """Length of the parameter vector of ``family`` at ``order``."""
+    if family in ("radial", "division"):
+        return order + 1
+    if family == "fov":
+        return order + 1
+    if family == "polynomial":
+        return (order + 1) * (order + 2)
+    if family == "rational":
+        return 3 * (order + 1) * (order + 2) // 2
+    if family == "brown":
+        return order + 2
+    if family == "kannala_brandt":
+        return order
+    # Fixed-size families: the registry knows the only layout.
+    for n in range(1, 10):
+        try:
+            _core.layout_for(family, n)
+            return n
+        except ValueError:
+            continue
+    raise ValueError(f"{family}: no parameter count found")
+
+
+def _orders(family: str, order: int | None) -> list[int]:
+    """The orders the incremental fit visits, lowest first."""
+    if family in DEFAULT_ORDER:
+        o = DEFAULT_ORDER[family] if order is None else order
+        if isinstance(o, bool) or not isinstance(o, int) or o < 1:
+            raise ValueError(f"fit: order must be a positive integer for {family}, got {o!r}")
+        return list(range(1, o + 1))
+    if order is not None:
+        raise ValueError(f"fit: {family} has a fixed set of parameters; do not give order")
+    return [0]
+
+
+def _build(
+    family: str, theta: NDArray[np.float64], direction: str, center: tuple[float, float] | None
+) -> Model:
+    if family == "brown":
+        k, p = theta[:-2], theta[-2:]
+        m: Model = Brown(k=k.tolist(), p=p.tolist(), direction=direction)
+        if center is not None:
+            # Brown's dataclass has no centre: carry it on a registry model.
+            return RegistryModel("brown", m.layout(), m.params.tolist(), direction, center)
+        return m
+    layout = _core.layout_for(family, len(theta))
+    return RegistryModel(family, layout, theta.tolist(), direction, center)
+
+
+def _identity(family: str, order: int, scale: float) -> NDArray[np.float64]:
+    """Parameters of (close to) the identity map: where LM starts at the lowest order."""
+    n = n_params(family, order)
+    t = np.zeros(n)
+    if family in ("radial", "division"):
+        t[0] = 1.0
+    elif family == "fov":
+        t[1] = 0.1 / scale  # ω: a small field of view, so tan(ω r)/(2 r tan(ω/2)) ≈ 1
+    elif family == "polynomial":
+        terms = n // 2
+        t[terms - 3] = 1.0  # a·x
+        t[2 * terms - 2] = 1.0  # b·y
+    elif family == "rational":
+        terms = n // 3
+        t[terms - 3] = 1.0
+        t[2 * terms - 2] = 1.0
+        t[3 * terms - 1] = 1.0
+    return t
+
+
+def _pad(family: str, prev: NDArray[np.float64], order: int) -> NDArray[np.float64]:
+    """The previous order's solution as a start for the next one (new terms zero)."""
+    n = n_params(family, order)
+    if family == "brown":
+        return np.concatenate([prev[:-2], np.zeros(n - len(prev)), prev[-2:]])
+    if family in ("polynomial", "rational"):
+        return _lift_poly(prev, order, 2 if family == "polynomial" else 3)
+    return np.concatenate([prev, np.zeros(n - len(prev))])
+
+
+def _exponents(order: int) -> list[tuple[int, int]]:
+    return [(i, d - i) for d in range(order, -1, -1) for i in range(d, -1, -1)]
+
+
+def _lift_poly(prev: NDArray[np.float64], order: int, groups: int) -> NDArray[np.float64]:
+    old = _exponents(order - 1)
+    new = _exponents(order)
+    index = {e: i for i, e in enumerate(new)}
+    out = np.zeros(groups * len(new))
+    for g in range(groups):
+        for i, e in enumerate(old):
+            out[g * len(new) + index[e]] = prev[g * len(old) + i]
+    return out
+
+
+def _vandermonde(x: NDArray[np.float64], order: int) -> NDArray[np.float64]:
+    """Monomials x^i y^j in eq. 4's order, one column each (column-major: each monomial is
+    one product of a lower one by x or y, on contiguous memory)."""
+    ex = _exponents(order)
+    index = {e: t for t, e in enumerate(ex)}
+    out = np.empty((len(x), len(ex)), order="F")
+    xs, ys = np.ascontiguousarray(x[:, 0]), np.ascontiguousarray(x[:, 1])
+    # Lowest degree first, so every factor is already there.
+    for t in range(len(ex) - 1, -1, -1):
+        i, j = ex[t]
+        if i == 0 and j == 0:
+            out[:, t] = 1.0
+        elif i > 0:
+            np.multiply(out[:, index[(i - 1, j)]], xs, out=out[:, t])
+        else:
+            np.multiply(out[:, index[(0, j - 1)]], ys, out=out[:, t])
+    return out
+
+
+#: Corrected semi-normal equations are accepted when their last refinement step moved the
+#: solution by less than this (relative); otherwise QR decides.
+CSNE_ACCEPT = 1e-10
+
+
+def _solve(a: NDArray[np.float64], y: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Least squares min |A x − y| with A's columns equilibrated (eq. 11's T₁).
+
+    Corrected semi-normal equations (Björck): the Cholesky factor R of the equilibrated
+    AᵀA, then two refinement steps x += R⁻¹R⁻ᵀ Aᵀ(y − A x). Each step gains a factor
+    cond(A)·√eps, so for cond(A) up to ~1e7 (order-20 monomials on an image) the result is
+    as accurate as QR's, at a fifth of the cost (AᵀA is one BLAS-3 call). When Cholesky
+    fails or the refinement has not settled, QR with column pivoting (LAPACK gelsy) solves
+    it instead.
+    """
+    g = a.T @ a
+    norms = np.sqrt(np.diag(g)).copy()
+    norms[norms == 0] = 1.0
+    gs = g / np.outer(norms, norms)
+    an = a / norms
+    try:
+        c = scipy.linalg.cho_factor(gs, check_finite=False)
+        x = scipy.linalg.cho_solve(c, an.T @ y, check_finite=False)
+        for _ in range(2):
+            step = scipy.linalg.cho_solve(c, an.T @ (y - an @ x), check_finite=False)
+            x = x + step
+        settled = np.all(np.isfinite(x)) and np.linalg.norm(step) <= CSNE_ACCEPT * max(
+            float(np.linalg.norm(x)), 1e-300
+        )
+    except np.linalg.LinAlgError:
+        settled = False
+    if not settled:
+        x, *_ = scipy.linalg.lstsq(an, y, lapack_driver="gelsy", check_finite=False)
+    out: NDArray[np.float64] = (x.T / norms).T
+    return out
+
+
+def _linear(
+    family: str, order: int, src: NDArray[np.float64], dst: NDArray[np.float64], direction: str
+) -> NDArray[np.float64]:
+    """The exact least-squares solution of a family linear in its parameters."""
+    if family == "polynomial":
+        v = _vandermonde(src, order)
+        coef = _solve(v, dst)  # both components share the design matrix
+        return np.concatenate([coef[:, 0], coef[:, 1]])
+    # Otherwise the engine's parameter Jacobian is the design matrix: direct = A θ + b.
+    zero = np.zeros(n_params(family, order))
+    m = _build(family, zero, direction, None)
+    a = m.jacobian(src, wrt="params", threads=_threads(len(src)))  # (M, 2, P)
+    b = m.direct(src, threads=_threads(len(src)))
+    rows = np.concatenate([a[:, 0, :], a[:, 1, :]])
+    rhs = np.concatenate([dst[:, 0] - b[:, 0], dst[:, 1] - b[:, 1]])
+    return _solve(rows, rhs)
+
+
+def _lifted_rational(order: int, src: NDArray[np.float64], dst: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Sec. 3.1's lifted linear solution: A − x′ C = 0, B − y′ C = 0 with C's constant 1."""
+    v = _vandermonde(src, order)
+    t = v.shape[1]
+    m = len(src)
+    zeros = np.zeros((m, t))
+    vc = v[:, :-1]  # C without its constant term
+    rows = np.block([[v, zeros, -dst[:, 0:1] * vc], [zeros, v, -dst[:, 1:2] * vc]])
+    rhs = np.concatenate([dst[:, 0], dst[:, 1]])
+    sol = _solve(rows, rhs)
+    return np.concatenate([sol, [1.0]])
+
+
+def _homography_apply(h: NDArray[np.float64], y: NDArray[np.float64]) -> NDArray[np.float64]:
+    w = h[6] * y[:, 0] + h[7] * y[:, 1] + 1.0
+    return np.column_stack(
+        [
+            (h[0] * y[:, 0] + h[1] * y[:, 1] + h[2]) / w,
+            (h[3] * y[:, 0] + h[4] * y[:, 1] + h[5]) / w,
+        ]
+    )
+
+
+def _homography_jacobians(
+    h: NDArray[np.float64], y: NDArray[np.float64]
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """∂H(y)/∂y (M, 2, 2) and ∂H(y)/∂h (M, 2, 8) for h = (h11..h32), h33 = 1."""
+    x0, x1 = y[:, 0], y[:, 1]
+    w = h[6] * x0 + h[7] * x1 + 1.0
+    u = (h[0] * x0 + h[1] * x1 + h[2]) / w
+    v = (h[3] * x0 + h[4] * x1 + h[5]) / w
+    jy = np.empty((len(y), 2, 2))
+    jy[:, 0, 0] = (h[0] - u * h[6]) / w
+    jy[:, 0, 1] = (h[1] - u * h[7]) / w
+    jy[:, 1, 0] = (h[3] - v * h[6]) / w
+    jy[:, 1, 1] = (h[4] - v * h[7]) / w
+    jh = np.zeros((len(y), 2, 8))
+    jh[:, 0, 0], jh[:, 0, 1], jh[:, 0, 2] = x0 / w, x1 / w, 1 / w
+    jh[:, 1, 3], jh[:, 1, 4], jh[:, 1, 5] = x0 / w, x1 / w, 1 / w
+    jh[:, 0, 6], jh[:, 0, 7] = -u * x0 / w, -u * x1 / w
+    jh[:, 1, 6], jh[:, 1, 7] = -v * x0 / w, -v * x1 / w
+    return jy, jh
+
+
+def _lm(
+    family: str,
+    theta0: NDArray[np.float64],
+    src: NDArray[np.float64],
+    dst: NDArray[np.float64],
+    direction: str,
+    center0: tuple[float, float] | None,
+    fit_center: bool,
+    homography0: NDArray[np.float64] | None,
+    fixed: Sequence[int] = (),
+) -> tuple[NDArray[np.float64], tuple[float, float] | None, NDArray[np.float64] | None, int]:
+    """Levenberg–Marquardt over the free parameters, the centre and the homography."""
+    n = len(theta0)
+    nt = _threads(len(src))
+    free = np.array([i for i in range(n) if i not in set(fixed)], dtype=int)
+    n_free = len(free)
+    n_c = 2 if fit_center else 0
+    n_h = 8 if homography0 is not None else 0
+    z0 = np.concatenate(
+        [theta0[free], np.asarray(center0 if fit_center else [], float), [] if homography0 is None else homography0]
+    )
+
+    def unpack(z: NDArray[np.float64]) -> tuple[NDArray[np.float64], Any, Any]:
+        theta = theta0.copy()
+        theta[free] = z[:n_free]
+        c = tuple(z[n_free : n_free + n_c]) if fit_center else center0
+        h = z[n_free + n_c :] if n_h else None
+        return theta, c, h
+
+    def model_at(z: NDArray[np.float64]) -> tuple[Model | None, Any, Any]:
+        theta, c, h = unpack(z)
+        try:
+            return _build(family, theta, direction, c), c, h
+        except ValueError:
+            return None, c, h  # a degenerate step (e.g. d0 = 0): reported as a huge residual
+
+    def residual(z: NDArray[np.float64]) -> NDArray[np.float64]:
+        m, _, h = model_at(z)
+        if m is None:
+            return np.full(2 * len(src), 1e30)
+        y = m.direct(src, threads=nt)
+        if h is not None:
+            y = _homography_apply(h, y)
+        r = (y - dst).ravel()
+        return np.where(np.isfinite(r), r, 1e30)
+
+    def jacobian(z: NDArray[np.float64]) -> NDArray[np.float64]:
+        m, c, h = model_at(z)
+        if m is None:
+            return np.zeros((2 * len(src), len(z)))
+        jp = m.jacobian(src, wrt="params", threads=nt)[:, :, free]
+        blocks = [jp]
+        if fit_center:
+            # direct(x) = c + g(x − c): ∂/∂c = I − J_g(x − c)
+            jpt = m.jacobian(src, wrt="point", threads=nt)
+            blocks.append(np.eye(2)[None, :, :] - jpt)
+        j = np.concatenate(blocks, axis=2)
+        if h is not None:
+            jy, jh = _homography_jacobians(h, m.direct(src, threads=nt))
+            j = np.einsum("mij,mjk->mik", jy, j)
+            j = np.concatenate([j, jh], axis=2)
+        out = j.reshape(2 * len(src), -1)
+        return np.where(np.isfinite(out), out, 0.0)
+
+    res = least_squares(
+        residual,
+        z0,
+        jac=jacobian,
+        method="lm",
+        x_scale="jac",
+        ftol=LM_TOL,
+        xtol=LM_TOL,
+        gtol=LM_TOL,
+        max_nfev=LM_EVALS_PER_PARAM * max(1, len(z0)),
+    )
+    theta, c, h = unpack(res.x)
+    return theta, c, h, int(res.nfev)
+
+
+def fit(
+    family: str,
+    src: Any,
+    dst: Any,
+    order: int | None = None,
+    direction: str = "distortion",
+    center: None | str | Sequence[float] = None,
+    homography: bool = False,
+    center_init: Sequence[float] | None = None,
+) -> FitResult:
+    """Fits ``family`` so that its direct map takes ``src`` to ``dst``.
+
+    ``center``: ``None`` puts the centre of distortion at the origin of the coordinates, a
+    pair fixes it there, ``"fit"`` estimates it (starting from ``center_init``, default
+    the centroid of ``src``). ``homography=True`` adds an unknown homography after the
+    model (dst ≈ H(model(src)), Sec. 4). ``order`` is the model's order: the highest power
+    of r for radial/division/FOV (n + 1 coefficients), the degree of the polynomial and
+    rational models, the number of radial k's for Brown (plus p1, p2) and Kannala–Brandt;
+    families with a fixed set of parameters (Ma, Mallon, Fitzgibbon) take none.
+    """
+    info = registry().get(family)
+    if info is None:
+        raise ValueError(f"fit: unknown family {family!r}; the registered models are {list(registry())}")
+    check_direction(direction)
+    s, shape_s = as_points(src, "src")
+    d, shape_d = as_points(dst, "dst")
+    if shape_s != shape_d:
+        raise ValueError(f"fit: src has shape {shape_s} and dst {shape_d}; they must match")
+    ok = np.isfinite(s).all(axis=1) & np.isfinite(d).all(axis=1)
+    if not ok.all():
+        raise ValueError(f"fit: {int((~ok).sum())} point pairs have NaN or inf; remove them first")
+    orders = _orders(family, order)
+    fit_center = isinstance(center, str)
+    if fit_center and center != "fit":
+        raise ValueError(f'fit: center must be None, (cx, cy) or "fit", got {center!r}')
+    if fit_center:
+        c0 = tuple(float(v) for v in (center_init if center_init is not None else s.mean(axis=0)))
+    elif center is not None:
+        c0 = tuple(float(v) for v in center)  # type: ignore[union-attr]
+    else:
+        c0 = None
+    if c0 is not None and len(c0) != 2:
+        raise ValueError(f"fit: center must have two values, got {c0}")
+    center_t: tuple[float, float] | None = None if c0 is None else (c0[0], c0[1])
+    # Points relative to a known centre for the linear solves.
+    off = np.zeros(2) if center_t is None else np.asarray(center_t)
+    scale = float(np.mean(np.hypot(*(s - off).T))) or 1.0
+    linear = family in LINEAR and not homography
+    h0 = np.array([1.0, 0, 0, 0, 1.0, 0, 0, 0]) if homography else None
+    evals = 0
+    theta: NDArray[np.float64] | None = None
+    h = None
+    if linear:
+        orders = orders[-1:]  # a linear solve needs no lower-order start
+    for o in orders:
+        if linear:
+            theta = _linear(family, o, s - off, d - off, direction)
+            if fit_center:
+                theta, center_t, h, ne = _lm(family, theta, s, d, direction, center_t, True, None)
+                evals += ne
+            continue
+        if family == "rational":
+            start = _lifted_rational(o, s - off, d - off)
+            fixed = [len(start) - 1]
+        else:
+            start = _identity(family, o, scale) if theta is None else _pad(family, theta, o)
+            fixed = []
+        theta, center_t, h, ne = _lm(family, start, s, d, direction, center_t, fit_center, h0 if h is None else h, fixed)
+        evals += ne
+    assert theta is not None
+    m = _build(family, theta, direction, center_t)
+    y = m.direct(s, threads=_threads(len(s)))
+    if h is not None:
+        y = _homography_apply(h, y)
+    res = np.hypot(*(y - d).T)
+    hm = None if h is None else np.append(h, 1.0).reshape(3, 3)
+    return FitResult(
+        model=m,
+        mean_error=float(math.sqrt(np.mean(res**2))),
+        max_error=float(res.max()),
+        residuals=res,
+        homography=hm,
+        evaluations=evals,
+    )
+
