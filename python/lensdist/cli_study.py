@@ -27,20 +27,46 @@ def add_parser(sub: Any) -> None:
     d.add_argument("-o", "--output", help="write the table here instead of stdout")
     d.add_argument("--plot", metavar="FILE.png", help="Fig. 4 / 5-style plots (needs matplotlib)")
     d.add_argument("--loops", type=int, default=10_000, help="Table 2's loop count (10,000)")
+    g = studies.add_parser(
+        "grompone",
+        help="Grompone von Gioi et al.: self-consistency and universality, Tables 2-4",
+        description="Grompone von Gioi et al., self-consistency and universality of distortion "
+        "models: each distortion of Table 1 on 5104 points of a 1761 × 1174 image, corrected by "
+        "every model and order of the paper's rows; D̄/D∞ in pixels per cell beside the paper's. "
+        "Table 2: known centre; 3: the correction starts (50, 50) px off; 4: tangential "
+        "distortion added.",
+    )
+    g.add_argument("--table", type=int, choices=(2, 3, 4), default=2)
+    g.add_argument("--format", choices=("markdown", "csv"), default="markdown")
+    g.add_argument("-o", "--output", help="write the table here instead of stdout")
 
 
-def run(a: argparse.Namespace) -> int:
-    from .studies import drap
-
-    if a.loops < 1:
-        raise ValueError(f"--loops must be at least 1, got {a.loops}")
-    rows = drap.run(a.loops)
-    text = drap.to_csv(rows) if a.format == "csv" else drap.to_markdown(rows) + "\n"
+def _write(a: argparse.Namespace, text: str) -> None:
     if a.output:
         with open(a.output, "w", encoding="utf-8") as f:
             f.write(text)
     else:
         sys.stdout.write(text)
+
+
+def run(a: argparse.Namespace) -> int:
+    if a.study == "grompone":
+        from .studies import grompone
+
+        cells = grompone.run(a.table)
+        _write(
+            a,
+            grompone.to_csv(cells)
+            if a.format == "csv"
+            else grompone.to_markdown(cells, a.table) + "\n",
+        )
+        return 0
+    from .studies import drap
+
+    if a.loops < 1:
+        raise ValueError(f"--loops must be at least 1, got {a.loops}")
+    rows = drap.run(a.loops)
+    _write(a, drap.to_csv(rows) if a.format == "csv" else drap.to_markdown(rows) + "\n")
     if a.plot:
         drap.plot(a.plot)
         print(f"wrote {a.plot}", file=sys.stderr)

@@ -29,6 +29,7 @@ import numpy as np
 import scipy.linalg
 from numpy.typing import NDArray
 from scipy.optimize import least_squares
+from threadpoolctl import threadpool_limits
 
 from . import _core
 from ._arrays import as_points
@@ -42,6 +43,8 @@ __all__ = ["FitResult", "fit", "n_params"]
 LINEAR = frozenset(
     {"radial", "polynomial", "brown", "kannala_brandt", "ma0", "ma1", "ma2", "ma3", "mallon2"}
 )
+#: Families a shift of the centre maps into themselves (Sec. 3.2).
+TRANSLATION_INVARIANT = frozenset({"polynomial", "rational"})
 #: Default order when none is given.
 DEFAULT_ORDER = {
     "radial": 4,
@@ -57,6 +60,9 @@ DEFAULT_ORDER = {
 LM_TOL = 1e-15
 #: Evaluations per LM run, times the number of parameters.
 LM_EVALS_PER_PARAM = 200
+#: Iterations allowed to the rational model's LM: enough to settle from the lifted start
+#: (Grompone von Gioi et al. note that it often stalls in a local minimum anyway).
+RATIONAL_MAX_ITERATIONS = 300
 #: Below this many points the engine runs on one thread: its workers' spin-wait would
 #: otherwise compete with BLAS's for the same cores between the many small calls of a fit.
 SINGLE_THREAD_BELOW = 50_000
@@ -241,7 +247,7 @@ def _solve(a: NDArray[np.float64], y: NDArray[np.float64]) -> NDArray[np.float64
         for _ in range(2):
             step = scipy.linalg.cho_solve(c, an.T @ (y - an @ x), check_finite=False)
             x = x + step
-        settled = np.all(np.isfinite(x)) and np.linalg.norm(step) <= CSNE_ACCEPT * max(
+        settled = bool(np.all(np.isfinite(x))) and np.linalg.norm(step) <= CSNE_ACCEPT * max(
             float(np.linalg.norm(x)), 1e-300
         )
     except np.linalg.LinAlgError:
@@ -270,7 +276,9 @@ def _linear(
     return _solve(rows, rhs)
 
 
-def _lifted_rational(order: int, src: NDArray[np.float64], dst: NDArray[np.float64]) -> NDArray[np.float64]:
+def _lifted_rational(
+    order: int, src: NDArray[np.float64], dst: NDArray[np.float64]
+) -> NDArray[np.float64]:
     """Sec. 3.1's lifted linear solution: A − x′ C = 0, B − y′ C = 0 with C's constant 1."""
     v = _vandermonde(src, order)
     t = v.shape[1]
@@ -333,7 +341,11 @@ def _lm(
     n_c = 2 if fit_center else 0
     n_h = 8 if homography0 is not None else 0
     z0 = np.concatenate(
-        [theta0[free], np.asarray(center0 if fit_center else [], float), [] if homography0 is None else homography0]
+        [
+            theta0[free],
+            np.asarray(center0 if fit_center else [], float),
+            [] if homography0 is None else homography0,
+        ]
     )
 
     def unpack(z: NDArray[np.float64]) -> tuple[NDArray[np.float64], Any, Any]:
@@ -361,7 +373,7 @@ def _lm(
         return np.where(np.isfinite(r), r, 1e30)
 
     def jacobian(z: NDArray[np.float64]) -> NDArray[np.float64]:
-        m, c, h = model_at(z)
+        m, _, h = model_at(z)
         if m is None:
             return np.zeros((2 * len(src), len(z)))
         jp = m.jacobian(src, wrt="params", threads=nt)[:, :, free]
@@ -393,13 +405,106 @@ def _lm(
     return theta, c, h, int(res.nfev)
 
 
+def _marquardt(
+    residual: Any, normal: Any, z0: NDArray[np.float64], max_iterations: int
+) -> tuple[NDArray[np.float64], int]:
+    """Levenberg–Marquardt with Marquardt's diagonal scaling: each damped step solves
+    (JᵀJ + λ diag JᵀJ) δ = −Jᵀr by Cholesky, with ``normal(z)`` giving (JᵀJ, Jᵀr) directly.
+    For the rational model those come from three small products of the Vandermonde
+    matrix, so a step costs a few milliseconds where MINPACK's unblocked QR of the full J
+    takes a tenth of a second. The damping keeps the squared conditioning harmless: a step
+    only has to lower the residual, which is always evaluated exactly."""
+    z = z0.copy()
+    r = residual(z)
+    cost = float(r @ r)
+    lam = 1e-3
+    evals = 1
+    for _ in range(max_iterations):
+        h, g = normal(z)
+        d = np.diag(h).copy()
+        d[d == 0] = 1.0
+        improved, rel = False, 0.0
+        while lam < 1e16:
+            try:
+                c = scipy.linalg.cho_factor(h + lam * np.diag(d), check_finite=False)
+            except np.linalg.LinAlgError:
+                lam *= 10
+                continue
+            zn = z - scipy.linalg.cho_solve(c, g, check_finite=False)
+            rn = residual(zn)
+            evals += 1
+            cn = float(rn @ rn)
+            if cn < cost:
+                improved, rel = True, (cost - cn) / max(cost, 1e-300)
+                z, cost = zn, cn
+                lam = max(lam / 3, 1e-12)
+                break
+            lam *= 4
+        if not improved or rel < LM_TOL * 1e3:
+            break
+    return z, evals
+
+
+def _lm_rational(
+    theta0: NDArray[np.float64], src: NDArray[np.float64], dst: NDArray[np.float64], order: int
+) -> tuple[NDArray[np.float64], int]:
+    """LM for the rational model with a known centre, C's constant fixed to 1. With V the
+    Vandermonde matrix of the source points, x' = Va / Vc and y' = Vb / Vc, so
+    J = [[V/Vc, 0, −x′V′/Vc], [0, V/Vc, −y′V′/Vc]] (V′ without the constant column) and
+    JᵀJ, Jᵀr are assembled block by block without forming J."""
+    v = _vandermonde(src, order)
+    t = v.shape[1]
+
+    def parts(z: NDArray[np.float64]) -> tuple[Any, Any, Any]:
+        a, b, c = z[:t], z[t : 2 * t], np.append(z[2 * t :], 1.0)
+        den = v @ c
+        return v @ a / den, v @ b / den, den
+
+    def residual(z: NDArray[np.float64]) -> NDArray[np.float64]:
+        xp, yp, _ = parts(z)
+        r = np.concatenate([xp - dst[:, 0], yp - dst[:, 1]])
+        return np.where(np.isfinite(r), r, 1e30)
+
+    def normal(z: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        xp, yp, den = parts(z)
+        rx, ry = xp - dst[:, 0], yp - dst[:, 1]
+        vd = v / den[:, None]
+        vc = vd[:, :-1]
+        aa = vd.T @ vd
+        ac = -(vd.T @ (xp[:, None] * vc))
+        bc = -(vd.T @ (yp[:, None] * vc))
+        cc = vc.T @ ((xp * xp + yp * yp)[:, None] * vc)
+        zero = np.zeros((t, t))
+        h = np.block([[aa, zero, ac], [zero, aa, bc], [ac.T, bc.T, cc]])
+        g = np.concatenate([vd.T @ rx, vd.T @ ry, -(vc.T @ (xp * rx + yp * ry))])
+        return h, g
+
+    z, evals = _marquardt(residual, normal, theta0[:-1], RATIONAL_MAX_ITERATIONS)
+    return np.append(z, 1.0), evals
+
+
+def _rational_normalized(
+    src: NDArray[np.float64], dst: NDArray[np.float64], order: int
+) -> tuple[NDArray[np.float64], int]:
+    """The rational fit in coordinates scaled to a mean radius of 1 (the paper's second
+    normalization, Sec. 3.1): in pixels its high-order terms would span 10^±300 and the
+    normal matrix would underflow. The model is homogeneous, so the result converts back
+    exactly: a coefficient of degree d is multiplied by α^(1−d) in A and B, α^(−d) in C."""
+    alpha = float(np.mean(np.hypot(*src.T))) or 1.0
+    u, w = src / alpha, dst / alpha
+    theta, evals = _lm_rational(_lifted_rational(order, u, w), u, w, order)
+    deg = np.array([i + j for i, j in _exponents(order)], dtype=float)
+    scale = np.concatenate([alpha ** (1 - deg), alpha ** (1 - deg), alpha ** (-deg)])
+    return theta * scale, evals
+
+
 def fit(
     family: str,
     src: Any,
     dst: Any,
     order: int | None = None,
     direction: str = "distortion",
-    center: None | str | Sequence[float] = None,
+    center: str | Sequence[float] | None = None,
     homography: bool = False,
     center_init: Sequence[float] | None = None,
 ) -> FitResult:
@@ -413,9 +518,28 @@ def fit(
     rational models, the number of radial k's for Brown (plus p1, p2) and Kannala–Brandt;
     families with a fixed set of parameters (Ma, Mallon, Fitzgibbon) take none.
     """
+    # The fit's matrices are small (≤ 10⁴ × 200): one BLAS thread is fastest, and on few
+    # cores NumPy's and SciPy's separate OpenBLAS pools otherwise contend (50× slower
+    # Cholesky steps measured on 2 cores).
+    with threadpool_limits(limits=1, user_api="blas"):
+        return _fit(family, src, dst, order, direction, center, homography, center_init)
+
+
+def _fit(
+    family: str,
+    src: Any,
+    dst: Any,
+    order: int | None,
+    direction: str,
+    center: str | Sequence[float] | None,
+    homography: bool,
+    center_init: Sequence[float] | None,
+) -> FitResult:
     info = registry().get(family)
     if info is None:
-        raise ValueError(f"fit: unknown family {family!r}; the registered models are {list(registry())}")
+        raise ValueError(
+            f"fit: unknown family {family!r}; the registered models are {list(registry())}"
+        )
     check_direction(direction)
     s, shape_s = as_points(src, "src")
     d, shape_d = as_points(dst, "dst")
@@ -437,6 +561,10 @@ def fit(
     if c0 is not None and len(c0) != 2:
         raise ValueError(f"fit: center must have two values, got {c0}")
     center_t: tuple[float, float] | None = None if c0 is None else (c0[0], c0[1])
+    if fit_center and family in TRANSLATION_INVARIANT:
+        # A shift of the centre only changes these models' coefficients: the centre is
+        # not identifiable, so it stays where it starts (Sec. 3.2) and the fit is linear.
+        fit_center = False
     # Points relative to a known centre for the linear solves.
     off = np.zeros(2) if center_t is None else np.asarray(center_t)
     scale = float(np.mean(np.hypot(*(s - off).T))) or 1.0
@@ -445,8 +573,10 @@ def fit(
     evals = 0
     theta: NDArray[np.float64] | None = None
     h = None
-    if linear:
-        orders = orders[-1:]  # a linear solve needs no lower-order start
+    if linear or family == "rational":
+        # A linear solve needs no lower-order start; the rational model starts from its
+        # lifted linear solution at the target order (Sec. 3.1).
+        orders = orders[-1:]
     for o in orders:
         if linear:
             theta = _linear(family, o, s - off, d - off, direction)
@@ -457,10 +587,16 @@ def fit(
         if family == "rational":
             start = _lifted_rational(o, s - off, d - off)
             fixed = [len(start) - 1]
+            if not fit_center and not homography:
+                theta, ne = _rational_normalized(s - off, d - off, o)
+                evals += ne
+                continue
         else:
             start = _identity(family, o, scale) if theta is None else _pad(family, theta, o)
             fixed = []
-        theta, center_t, h, ne = _lm(family, start, s, d, direction, center_t, fit_center, h0 if h is None else h, fixed)
+        theta, center_t, h, ne = _lm(
+            family, start, s, d, direction, center_t, fit_center, h0 if h is None else h, fixed
+        )
         evals += ne
     assert theta is not None
     m = _build(family, theta, direction, center_t)
@@ -477,4 +613,3 @@ def fit(
         homography=hm,
         evaluations=evals,
     )
-
