@@ -11,6 +11,7 @@ from . import _core
 from ._model import Model, RegistryModel
 from .brown import Brown
 from .camera import distort_pixels, undistort_pixels
+from .convert import Conversion, convert_model
 from .fit import FitResult, fit
 from .frame import Frame
 from .info import PointInfo, Status
@@ -34,6 +35,7 @@ def models() -> list[str]:
 
 __all__ = [
     "Brown",
+    "Conversion",
     "FitResult",
     "Frame",
     "IntPolynomial",
@@ -45,6 +47,7 @@ __all__ = [
     "Status",
     "SymbolicSeries",
     "__version__",
+    "convert_model",
     "distort_pixels",
     "fit",
     "fit_inverse",

@@ -39,6 +39,25 @@ def add_parser(sub: Any) -> None:
     g.add_argument("--table", type=int, choices=(2, 3, 4), default=2)
     g.add_argument("--format", choices=("markdown", "csv"), default="markdown")
     g.add_argument("-o", "--output", help="write the table here instead of stdout")
+    m = studies.add_parser(
+        "mallon",
+        help="Mallon & Whelan: Figs. 1-2, inverse approximations eqs. 2, 4, 5",
+        description="Mallon & Whelan, precise radial un-distortion: points normalized to "
+        "[-0.5, 0.5], k1 from -0.5 to 0.5 with k2 = k1/2, each inverse (eqs. 2, 4, 5) "
+        "re-estimated at every level; mean perimeter error without noise (Fig. 1) and with "
+        "noise on barrel levels (Fig. 2).",
+    )
+    m.add_argument("--format", choices=("markdown", "csv"), default="markdown")
+    m.add_argument("-o", "--output", help="write the table here instead of stdout")
+    m.add_argument("--plot", metavar="FILE.png", help="Figs. 1 and 2 (needs matplotlib)")
+    a = studies.add_parser(
+        "ma",
+        help="Ma, Chen & Moore: models #0-#9 fitted and undistorted in closed form",
+        description="Ma, Chen & Moore's radial models #0-#9 (Table II), each fitted to the "
+        "synthetic set-up of the Mallon study and then undistorting with its closed form.",
+    )
+    a.add_argument("--format", choices=("markdown", "csv"), default="markdown")
+    a.add_argument("-o", "--output", help="write the table here instead of stdout")
 
 
 def _write(a: argparse.Namespace, text: str) -> None:
@@ -50,6 +69,21 @@ def _write(a: argparse.Namespace, text: str) -> None:
 
 
 def run(a: argparse.Namespace) -> int:
+    if a.study == "mallon":
+        from .studies import mallon
+
+        rows_m = mallon.run() + mallon.run(noise=True)
+        _write(a, mallon.to_csv(rows_m) if a.format == "csv" else mallon.to_markdown(rows_m))
+        if a.plot:
+            mallon.plot(rows_m, a.plot)
+            print(f"wrote {a.plot}", file=sys.stderr)
+        return 0
+    if a.study == "ma":
+        from .studies import ma
+
+        rows_ma = ma.run()
+        _write(a, ma.to_csv(rows_ma) if a.format == "csv" else ma.to_markdown(rows_ma) + "\n")
+        return 0
     if a.study == "grompone":
         from .studies import grompone
 
