@@ -7,7 +7,7 @@ model and order of the paper's rows (``ld.fit`` with ``direction="correction"``)
 cell is D̄ / D∞ (eqs. 15–16) in pixels.
 
 Table 1's OCR is damaged; what we read it as is written beside each entry of
-``DISTORTIONS`` and in docs/models-zoo.md#grompone-table-1.
+``DISTORTIONS`` and in docs/studies.md#grompone-von-gioi-et-al.
 """
 
 from __future__ import annotations
@@ -288,7 +288,7 @@ def to_markdown(cells: list[Cell], table: int) -> str:
 
 def reason(c: Cell, table: int) -> str:
     """Why a cell differs, from what the paper says of its own method and from our reading
-    of its damaged Table 1 (docs/models-zoo.md#grompone-differences)."""
+    of its damaged Table 1 (docs/studies.md#grompone-von-gioi-et-al)."""
     lower = c.mean_px < c.paper_mean_px
     if c.distortion == "F":
         return (
