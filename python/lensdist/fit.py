@@ -291,6 +291,39 @@ def _lifted_rational(
     return np.concatenate([sol, [1.0]])
 
 
+def _algebraic_start(
+    family: str, order: int, src: NDArray[np.float64], dst: NDArray[np.float64]
+) -> NDArray[np.float64] | None:
+    """A linear start for models that are linear once their denominator is multiplied
+    out: division, dst · D(r) = src; Mallon eq. 5, (dst − src)(1 + 4a5 r² + 6a6 r⁴) =
+    −src (a1 r² + … + a4 r⁸), the "numerator form". It minimizes an algebraic error, so LM
+    refines it."""
+    r = np.hypot(*src.T)
+    if family == "division":
+        # src ≈ dst · Σ d_i r^i: linear in d
+        a = np.concatenate(
+            [
+                dst[:, 0:1] * r[:, None] ** np.arange(order + 1),
+                dst[:, 1:2] * r[:, None] ** np.arange(order + 1),
+            ]
+        )
+        return _solve(a, np.concatenate([src[:, 0], src[:, 1]]))
+    if family == "mallon5":
+        s2 = r * r
+        cols = []
+        for comp in (0, 1):
+            p, q = src[:, comp], dst[:, comp] - src[:, comp]
+            cols.append(
+                np.column_stack(
+                    [p * s2, p * s2**2, p * s2**3, p * s2**4, 4 * q * s2, 6 * q * s2**2]
+                )
+            )
+        a = np.concatenate(cols)
+        rhs = -np.concatenate([dst[:, 0] - src[:, 0], dst[:, 1] - src[:, 1]])
+        return _solve(a, rhs)
+    return None
+
+
 def _homography_apply(h: NDArray[np.float64], y: NDArray[np.float64]) -> NDArray[np.float64]:
     w = h[6] * y[:, 0] + h[7] * y[:, 1] + 1.0
     return np.column_stack(
@@ -593,6 +626,9 @@ def _fit(
                 continue
         else:
             start = _identity(family, o, scale) if theta is None else _pad(family, theta, o)
+            if theta is None:
+                alg = _algebraic_start(family, o, s - off, d - off)
+                start = start if alg is None else alg
             fixed = []
         theta, center_t, h, ne = _lm(
             family, start, s, d, direction, center_t, fit_center, h0 if h is None else h, fixed
