@@ -1,0 +1,96 @@
+"""``ld.model`` / ``ld.registry`` and the closed-form inverses against independent roots."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import lensdist as ld
+
+#: Closed forms polish their roots with Newton on the cubic: round-off of O(1) radii.
+CLOSED_FORM_TOL = 1e-13
+
+
+def test_registry_lists_every_model_with_its_default_direction():
+    reg = ld.registry()
+    assert list(reg) == ld.models()
+    assert reg["mallon5"].default_direction == "correction"
+    assert reg["fitzgibbon"].default_direction == "correction"
+    assert reg["ma8"].default_direction == "distortion"
+    assert all(info.summary for info in reg.values())
+
+
+def test_model_builds_from_a_parameter_vector():
+    m = ld.model("polynomial", np.zeros(2 * 15))  # order 4: 15 monomials per axis
+    assert m.layout() == {"a": 15, "b": 15}
+    assert m.param_names[:3] == ("a1", "a2", "a3")
+    b = ld.model("brown", [-0.266373, -0.038589, 0.001783, -0.000281, 0.238392])
+    assert isinstance(b, ld.Brown) and b.k == (-0.266373, -0.038589, 0.238392)
+    fov = ld.model("fov", [1.0, 0.5, 0.1])
+    assert fov.param_names == ("k0", "omega", "k2")
+    assert fov.param_units == ("L^-0", "L^-1", "L^-2")
+
+
+@pytest.mark.parametrize(
+    ("name", "params", "message"),
+    [
+        ("nope", [1.0], "unknown model"),
+        ("polynomial", [0.0] * 7, "not 2"),
+        ("ma8", [1.0, 2.0], "exactly 3"),
+        ("division", [0.0, 1.0], "d0 must not be 0"),
+        ("fov", [1.0, 0.0], "ω must not be 0"),
+        ("radial", [1.0, float("nan")], r"params\[1\] is nan"),
+    ],
+)
+def test_model_errors_name_the_problem(name, params, message):
+    with pytest.raises(ValueError, match=message):
+        ld.model(name, params)
+
+
+def test_centre_is_a_change_of_coordinates():
+    c = (880.5, 587.0)
+    m = ld.model("radial", [1.0, 0.25e-4, -0.5e-7], center=c)
+    at_origin = ld.model("radial", [1.0, 0.25e-4, -0.5e-7])
+    p = np.array([[100.0, 50.0], [1700.0, 1100.0]])
+    np.testing.assert_allclose(m.distort(p), at_origin.distort(p - c) + c, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(m.undistort(m.distort(p)), p, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(m.jacobian(p), at_origin.jacobian(p - c), rtol=1e-15)
+
+
+def _numpy_root(coeffs_desc, rd):
+    roots = np.roots(coeffs_desc)
+    real = roots[np.abs(roots.imag) < 1e-9].real
+    real = real[real >= 0]
+    return real[np.argmin(np.abs(real - rd))]
+
+
+@pytest.mark.parametrize(
+    ("name", "k", "poly"),
+    [
+        # r' = r f(r)  ⇔  r N(r) − r' D(r) = 0, descending coefficients in r
+        ("ma2", [-0.1984], lambda k, rd: [k[0], 0.0, 1.0, -rd]),
+        ("ma3", [-0.0215, -0.1566], lambda k, rd: [k[1], k[0], 1.0, -rd]),
+        ("ma8", [1.6457, 1.6115, 0.4054], lambda k, rd: [k[0] - rd * k[2], 1.0 - rd * k[1], -rd]),
+        ("ma9", [1.2790, -0.0119, 1.5478], lambda k, rd: [k[0], -rd * k[2], 1.0 - rd * k[1], -rd]),
+    ],
+)
+def test_ma_closed_form_takes_the_papers_root(name, k, poly):
+    m = ld.model(name, k)
+    rd = np.linspace(0.01, 0.6, 25)
+    q = np.column_stack([rd, np.zeros_like(rd)])
+    back, info = m.undistort(q, return_info=True)
+    assert (info.iterations == 0).all() and info.converged.all()
+    want = np.array([_numpy_root(poly(k, r), r) for r in rd])
+    np.testing.assert_allclose(back[:, 0], want, rtol=0, atol=CLOSED_FORM_TOL)
+
+
+def test_fitzgibbon_closed_form_and_its_limit():
+    lam = 0.8
+    m = ld.model("fitzgibbon", [lam])
+    ru = np.array([0.1, 0.3, 0.5, 0.559, 0.6])  # 4 λ r² > 1 from r = 0.559
+    q = np.column_stack([ru, np.zeros_like(ru)])
+    d, info = m.distort(q, return_info=True)
+    ok = 4 * lam * ru**2 <= 1
+    rd = d[ok, 0]
+    np.testing.assert_allclose(rd / (1 + lam * rd**2), ru[ok], rtol=0, atol=1e-15)
+    assert np.isnan(d[~ok]).all() and (info.n_outside_domain == (~ok).sum())
