@@ -184,3 +184,18 @@ def test_study_grompone_csv(tmp_path):
     assert float(cell[("P", "15", "R", "4")]["mean_px"]) < 0.05
     assert float(cell[("P", "15", "P", "3")]["mean_px"]) < 1e-6
     assert all(math.isfinite(float(r["mean_px"])) for r in rows)
+
+
+def test_table_3_radial_and_division_find_the_centre():
+    # Sec. 3.2: "for the radial model and the division model, the LM could still find the
+    # true distortion center, and the minimized error was the same as when the distortion
+    # center was known" — Table 3's R and D rows equal Table 2's.
+    d = _data("R4")
+    start = (C[0] + grompone.CENTER_OFFSET[0], C[1] + grompone.CENTER_OFFSET[1])
+    for family in ("radial", "division"):
+        known = ld.fit(family, d, U, order=4, direction="correction", center=C)
+        found = ld.fit(
+            family, d, U, order=4, direction="correction", center="fit", center_init=start
+        )
+        assert found.mean_error == pytest.approx(known.mean_error, rel=0.05)
+        assert np.hypot(*(np.asarray(found.model.center) - C)) < 0.5
