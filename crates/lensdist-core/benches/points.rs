@@ -33,6 +33,29 @@ fn bench(c: &mut Criterion) {
     c.bench_function("brown5 undistort 100k, 1 thread", |b| {
         b.iter(|| batch::inverse(&m, black_box(&distorted), &mut out, &mut info, &opts, 1))
     });
+    // The Azure Kinect rational camera of benchmarks/points.py, over its 6000×4000 frame
+    // scaled (corner radius 1.26 in normalized units).
+    let kinect = [
+        0.5463702082633972,
+        -2.601414203643799,
+        0.0008451102185063064,
+        -0.0003721700340975076,
+        1.4684650897979736,
+        0.42450839281082153,
+        -2.430366039276123,
+        1.4001946449279785,
+    ];
+    let mk = Brown::from_opencv(Direction::Distortion, &kinect).unwrap();
+    let ideal_k = grid(100_000, 0.95);
+    let mut distorted_k = vec![0.0; ideal_k.len()];
+    batch::direct(&mk, &ideal_k, &mut distorted_k, 1);
+    let opts_k = InverseOptions {
+        domain_radius: lensdist_core::domain::invertible_radius(&mk),
+        ..Default::default()
+    };
+    c.bench_function("kinect8 undistort 100k, 1 thread", |b| {
+        b.iter(|| batch::inverse(&mk, black_box(&distorted_k), &mut out, &mut info, &opts_k, 1))
+    });
 }
 
 criterion_group!(benches, bench);
