@@ -127,12 +127,23 @@ fn direct<'py>(
     let src = points(&pts)?;
     let n = src.len() / 2;
     let fr = frame(pre, post);
-    let out = py.detach(|| {
-        let mut out = vec![0.0; src.len()];
-        m.direct_in(src, &mut out, &fr, threads);
-        out
-    });
-    PyArray1::from_vec(py, out).reshape([n, 2])
+    let (arr, out) = output(py, n)?;
+    py.detach(|| m.direct_in(src, out, &fr, threads));
+    Ok(arr)
+}
+
+/// A fresh `(n, 2)` NumPy array and its buffer. NumPy's allocator asks the kernel for huge
+/// pages on large arrays, so filling 16 MB takes 8 page faults instead of 4096 — a few ms
+/// per million points that a Rust `Vec` would spend in the kernel zeroing 4 KB pages.
+fn output<'py>(py: Python<'py>, n: usize) -> PyResult<(Bound<'py, PyArray2<f64>>, &'py mut [f64])> {
+    // SAFETY: the array is new, so nothing else refers to its buffer; every element is
+    // written by the kernels before Python sees it.
+    let arr = unsafe { PyArray2::<f64>::new(py, [n, 2], false) };
+    if n == 0 {
+        return Ok((arr, &mut []));
+    }
+    let buf = unsafe { std::slice::from_raw_parts_mut(arr.data(), 2 * n) };
+    Ok((arr, buf))
 }
 
 /// The inverse map of `(N, 2)` points: `(points, status, iterations, residual)`; the three
@@ -163,7 +174,8 @@ fn inverse<'py>(
     let src = points(&pts)?;
     let n = src.len() / 2;
     let fr = frame(pre, post);
-    let (out, status, iterations, residual) = py.detach(|| {
+    let (arr, out) = output(py, n)?;
+    let (status, iterations, residual) = py.detach(|| {
         let radius = if domain_radius.is_nan() {
             m.invertible_radius()
         } else {
@@ -173,10 +185,9 @@ fn inverse<'py>(
             max_iterations,
             domain_radius: radius,
         };
-        let mut out = vec![0.0; src.len()];
         let info = if with_info {
             let mut info = vec![PointInfo::default(); n];
-            m.inverse_in(src, &mut out, &mut info, &opts, &fr, threads);
+            m.inverse_in(src, out, &mut info, &opts, &fr, threads);
             info
         } else {
             // Without flags, slabs reuse one small scratch buffer instead of a 16-byte
@@ -190,10 +201,10 @@ fn inverse<'py>(
         let status: Vec<u8> = info.iter().map(|i| i.status as u8).collect();
         let iterations: Vec<u32> = info.iter().map(|i| i.iterations).collect();
         let residual: Vec<f64> = info.iter().map(|i| i.residual).collect();
-        (out, status, iterations, residual)
+        (status, iterations, residual)
     });
     Ok((
-        PyArray1::from_vec(py, out).reshape([n, 2])?,
+        arr,
         PyArray1::from_vec(py, status),
         PyArray1::from_vec(py, iterations),
         PyArray1::from_vec(py, residual),
