@@ -2,7 +2,7 @@
 //! trust-region Newton iteration confined to the invertible domain, with a verdict per point.
 
 use crate::model::{Model, BLOCK};
-use crate::scalar::{Dual, Lanes, Real};
+use crate::scalar::{Dual, Lanes};
 
 /// What happened to one point.
 #[repr(u8)]
@@ -209,44 +209,35 @@ pub fn invert_block<M: Model>(
         qy.0[l] = q[l][1];
     }
     let (mut x, mut y) = m.inverse_start_lanes(qx, qy);
-    let (mut rx, mut ry, mut det, mut dx, mut dy);
     // (1 + |q|)² ≥ 1 + |q|²: a slightly stricter test than `invert_point`'s, with no sqrt.
     let tol2 = (qx * qx + qy * qy + 1.0) * (RESIDUAL_TOL * RESIDUAL_TOL);
     let mut steps = 0;
+    let mut n;
     loop {
-        let (f, j) = m.map_with_jacobian_lanes(dp, x, y);
-        rx = f[0] - qx;
-        ry = f[1] - qy;
-        det = j[0][0] * j[1][1] - j[0][1] * j[1][0];
-        let inv = det.recip();
-        dx = (j[0][1] * ry - j[1][1] * rx) * inv;
-        dy = (j[1][0] * rx - j[0][0] * ry) * inv;
+        n = m.newton_lanes(dp, x, y, qx, qy);
         if steps == BLOCK_STEPS {
             break;
         }
         // Stop early once every lane is there: easy blocks save a whole evaluation.
-        if steps > 0 {
-            let rn2 = rx * rx + ry * ry;
-            if (0..BLOCK).all(|l| rn2.0[l] <= tol2.0[l]) {
-                break;
-            }
+        // (|f − q|² = err2 / weight, compared without the division.)
+        if steps > 0 && (0..BLOCK).all(|l| n.err2.0[l] <= tol2.0[l] * n.weight.0[l]) {
+            break;
         }
-        x = x + dx;
-        y = y + dy;
+        x = x + n.dx;
+        y = y + n.dy;
         steps += 1;
     }
     let r2max = opts.domain_radius * opts.domain_radius;
     for l in 0..BLOCK {
-        let rn2 = rx.0[l] * rx.0[l] + ry.0[l] * ry.0[l];
-        let xp = [x.0[l] + dx.0[l], y.0[l] + dy.0[l]];
-        let inside = xp[0] * xp[0] + xp[1] * xp[1] < r2max && det.0[l] > 0.0;
+        let xp = [x.0[l] + n.dx.0[l], y.0[l] + n.dy.0[l]];
+        let inside = xp[0] * xp[0] + xp[1] * xp[1] < r2max && n.det.0[l] > 0.0;
         // NaN anywhere fails these comparisons and takes the careful path.
-        if rn2 <= tol2.0[l] && inside {
+        if n.err2.0[l] <= tol2.0[l] * n.weight.0[l] && inside {
             out[l] = xp;
             info[l] = PointInfo {
                 status: Status::Converged,
                 iterations: steps,
-                residual: rn2.sqrt(),
+                residual: (n.err2.0[l] / n.weight.0[l]).sqrt(),
             };
         } else {
             let (xl, il) = invert_point(m, dp, q[l], opts);

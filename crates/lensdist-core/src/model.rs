@@ -100,6 +100,17 @@ impl ParamSpec {
     }
 }
 
+/// One Newton step for a block of points towards targets q: the residual |f(x) − q|² as
+/// `err2 / weight` (a model may scale both to save a division), the step, and a quantity
+/// with the sign of det J.
+pub struct NewtonLanes {
+    pub err2: Lanes<BLOCK>,
+    pub weight: Lanes<BLOCK>,
+    pub dx: Lanes<BLOCK>,
+    pub dy: Lanes<BLOCK>,
+    pub det: Lanes<BLOCK>,
+}
+
 /// A distortion model, written once over its scalar type.
 ///
 /// The implementor holds its structure (how many coefficients of each kind) and its
@@ -173,6 +184,22 @@ pub trait Model: Send + Sync + Clone + 'static {
         (f, j)
     }
 
+    /// A Newton step of the block kernel at (x, y) towards (qx, qy). The default takes the
+    /// map and Jacobian from `map_with_jacobian_lanes`; a model may fold the step into its
+    /// own formula (Brown's rational layout saves one division per evaluation).
+    #[inline(always)]
+    fn newton_lanes(
+        &self,
+        dual_params: &[Dual<2>],
+        x: Lanes<BLOCK>,
+        y: Lanes<BLOCK>,
+        qx: Lanes<BLOCK>,
+        qy: Lanes<BLOCK>,
+    ) -> NewtonLanes {
+        let (f, j) = self.map_with_jacobian_lanes(dual_params, x, y);
+        newton_from_jacobian(f, j, qx, qy)
+    }
+
     /// An exact inverse of the direct map, where the model has one: `Some(NaN, NaN)` when
     /// the point has no admissible preimage.
     fn closed_form_inverse(&self, _q: [f64; 2]) -> Option<[f64; 2]> {
@@ -207,6 +234,27 @@ pub trait Model: Send + Sync + Clone + 'static {
     #[inline(always)]
     fn apply(&self, p: [f64; 2]) -> [f64; 2] {
         self.map(self.params(), p)
+    }
+}
+
+/// The Newton step from a map value and Jacobian: dx = −J⁻¹ (f − q).
+#[inline(always)]
+pub fn newton_from_jacobian(
+    f: [Lanes<BLOCK>; 2],
+    j: [[Lanes<BLOCK>; 2]; 2],
+    qx: Lanes<BLOCK>,
+    qy: Lanes<BLOCK>,
+) -> NewtonLanes {
+    let rx = f[0] - qx;
+    let ry = f[1] - qy;
+    let det = j[0][0] * j[1][1] - j[0][1] * j[1][0];
+    let inv = det.recip();
+    NewtonLanes {
+        err2: rx * rx + ry * ry,
+        weight: Lanes([1.0; BLOCK]),
+        dx: (j[0][1] * ry - j[1][1] * rx) * inv,
+        dy: (j[1][0] * rx - j[0][0] * ry) * inv,
+        det,
     }
 }
 

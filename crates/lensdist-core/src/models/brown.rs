@@ -17,7 +17,9 @@
 //! s2 s4 in L^-3, τ in radians.
 
 use super::common::{cauchy_root_bound, poly_add, poly_deriv, poly_mul};
-use crate::model::{Direction, Example, LaneJac, Layout, Model, ModelError, ParamSpec, BLOCK};
+use crate::model::{
+    newton_from_jacobian, Direction, Example, LaneJac, Layout, Model, ModelError, NewtonLanes, ParamSpec, BLOCK,
+};
 use crate::scalar::{poly1, poly1_with_derivative, Dual, Lanes, Real};
 
 #[derive(Clone, Debug, PartialEq)]
@@ -392,6 +394,60 @@ impl Model for Brown {
             return (f, j);
         }
         self.jacobian_kdp(x, y)
+    }
+
+    #[inline(always)]
+    fn newton_lanes(
+        &self,
+        dual_params: &[Dual<2>],
+        x: Lanes<BLOCK>,
+        y: Lanes<BLOCK>,
+        qx: Lanes<BLOCK>,
+        qy: Lanes<BLOCK>,
+    ) -> NewtonLanes {
+        if !self.analytic_jacobian() || self.n_d == 0 {
+            let (f, j) = self.map_with_jacobian_lanes(dual_params, x, y);
+            return newton_from_jacobian(f, j, qx, qy);
+        }
+        // The rational layout scaled by its denominator D: with R = N/D,
+        //   D (f − q) = x N + D (T − q),   A = D² J = D N I + 2 (N′D − N D′) p pᵀ + D² J_T,
+        // and the step −J⁻¹(f − q) = −D adj(A) · D(f − q) / det A: one division (det A,
+        // whose sign is det J's) instead of two (1/D and 1/det J).
+        let [k, d, p, ..] = self.split(&self.params);
+        let r2 = x * x + y * y;
+        let (num, dnum) = poly1_with_derivative(k, r2);
+        let (den, dden) = poly1_with_derivative(d, r2);
+        let (mut tx, mut ty) = (Lanes([0.0; BLOCK]), Lanes([0.0; BLOCK]));
+        let mut jt = [[Lanes([0.0; BLOCK]); 2]; 2];
+        if let [p1, p2] = *p {
+            let xy = x * y;
+            tx = xy * (2.0 * p1) + (r2 + x * x * 2.0) * p2;
+            ty = (r2 + y * y * 2.0) * p1 + xy * (2.0 * p2);
+            let cross = x * (2.0 * p1) + y * (2.0 * p2);
+            jt = [
+                [y * (2.0 * p1) + x * (6.0 * p2), cross],
+                [cross, y * (6.0 * p1) + x * (2.0 * p2)],
+            ];
+        }
+        let rx = x * num + den * (tx - qx);
+        let ry = y * num + den * (ty - qy);
+        let dn = den * num;
+        let g = (dnum * den - num * dden) * 2.0;
+        let d2 = den * den;
+        let gxy = g * x * y;
+        let a00 = dn + g * x * x + d2 * jt[0][0];
+        let a01 = gxy + d2 * jt[0][1];
+        let a10 = gxy + d2 * jt[1][0];
+        let a11 = dn + g * y * y + d2 * jt[1][1];
+        let det = a00 * a11 - a01 * a10;
+        let s = den * det.recip();
+        NewtonLanes {
+            err2: rx * rx + ry * ry,
+            weight: d2,
+            dx: (a01 * ry - a11 * rx) * s,
+            dy: (a10 * rx - a00 * ry) * s,
+            det,
+        }
     }
 
     #[inline(always)]
