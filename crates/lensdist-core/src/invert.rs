@@ -1,7 +1,7 @@
 //! Exact inversion of a direct map: a closed form where the model has one, otherwise a
 //! trust-region Newton iteration confined to the invertible domain, with a verdict per point.
 
-use crate::model::{Model, BLOCK};
+use crate::model::{Model, NewtonLanes, BLOCK};
 use crate::scalar::{Dual, Lanes};
 
 /// What happened to one point.
@@ -180,6 +180,9 @@ pub fn invert_point<M: Model>(m: &M, dp: &[Dual<2>], q: [f64; 2], opts: &Inverse
 /// Plain Newton steps the block path takes before its check: from the model's start,
 /// three steps reach round-off for ordinary lenses (the error squares at each step).
 const BLOCK_STEPS: u32 = 3;
+/// From this many steps on, the block checks its iterate's residual alone before paying
+/// for another Jacobian.
+const CHEAP_CHECK_FROM: u32 = 2;
 
 /// Inverts `BLOCK` points with branch-free Newton steps evaluated in lockstep (SIMD where
 /// the model provides `map_with_jacobian_lanes`), then hands every lane that did not meet
@@ -226,7 +229,46 @@ pub fn invert_block<M: Model>(
         x = x + n.dx;
         y = y + n.dy;
         steps += 1;
+        if steps >= CHEAP_CHECK_FROM {
+            // From the second step on, the iterate is usually at round-off already: check
+            // its residual alone, without the Jacobian, and keep it unpolished if every
+            // lane passes (its error is then ≤ the tolerance over the smallest singular
+            // value of J, far inside the 1e-12 round-trip bound). The Jacobian's sign
+            // comes from the previous iterate, one round-off-sized step away.
+            let (err2, weight) = m.residual_lanes(dp, x, y, qx, qy);
+            if (0..BLOCK).all(|l| err2.0[l] <= tol2.0[l] * weight.0[l]) {
+                let zero = Lanes([0.0; BLOCK]);
+                let done = NewtonLanes {
+                    err2,
+                    weight,
+                    dx: zero,
+                    dy: zero,
+                    det: n.det,
+                };
+                return finish_block(m, dp, q, opts, x, y, &done, tol2, steps, out, info);
+            }
+        }
     }
+    finish_block(m, dp, q, opts, x, y, &n, tol2, steps, out, info)
+}
+
+/// Accepts each lane whose residual meets the tolerance inside the domain (at x + dx) and
+/// hands the others to [`invert_point`].
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn finish_block<M: Model>(
+    m: &M,
+    dp: &[Dual<2>],
+    q: &[[f64; 2]; BLOCK],
+    opts: &InverseOptions,
+    x: Lanes<BLOCK>,
+    y: Lanes<BLOCK>,
+    n: &NewtonLanes,
+    tol2: Lanes<BLOCK>,
+    steps: u32,
+    out: &mut [[f64; 2]; BLOCK],
+    info: &mut [PointInfo; BLOCK],
+) {
     let r2max = opts.domain_radius * opts.domain_radius;
     for l in 0..BLOCK {
         let xp = [x.0[l] + n.dx.0[l], y.0[l] + n.dy.0[l]];

@@ -200,6 +200,23 @@ pub trait Model: Send + Sync + Clone + 'static {
         newton_from_jacobian(f, j, qx, qy)
     }
 
+    /// |f(x) − q|² of a block as `(err2, weight)` with |f − q|² = err2 / weight: the check
+    /// that accepts a Newton iterate, without the Jacobian. The default evaluates the map
+    /// with its Jacobian; a model may provide the value alone.
+    #[inline(always)]
+    fn residual_lanes(
+        &self,
+        dual_params: &[Dual<2>],
+        x: Lanes<BLOCK>,
+        y: Lanes<BLOCK>,
+        qx: Lanes<BLOCK>,
+        qy: Lanes<BLOCK>,
+    ) -> (Lanes<BLOCK>, Lanes<BLOCK>) {
+        let (f, _) = self.map_with_jacobian_lanes(dual_params, x, y);
+        let (rx, ry) = (f[0] - qx, f[1] - qy);
+        (rx * rx + ry * ry, Lanes([1.0; BLOCK]))
+    }
+
     /// An exact inverse of the direct map, where the model has one: `Some(NaN, NaN)` when
     /// the point has no admissible preimage.
     fn closed_form_inverse(&self, _q: [f64; 2]) -> Option<[f64; 2]> {

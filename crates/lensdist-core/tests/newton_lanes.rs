@@ -1,5 +1,5 @@
-//! A model's own Newton step (`Model::newton_lanes`) against the generic one built from its
-//! map and Jacobian, for every registered Brown example.
+//! A model's own Newton step and residual check (`Model::newton_lanes`, `residual_lanes`)
+//! against the generic ones built from its map and Jacobian, for every Brown example.
 
 use lensdist_core::model::{lift, newton_from_jacobian, Model, BLOCK};
 use lensdist_core::models::brown::Brown;
@@ -40,6 +40,13 @@ fn rational_newton_step_equals_the_generic_one() {
                 ex.label
             );
             assert_eq!(own.det.0[l] > 0.0, generic.det.0[l] > 0.0, "{}: det sign", ex.label);
+        }
+        // The value-only residual check agrees with the step's.
+        let (err2, weight) = m.residual_lanes(&dp, x, y, qx, qy);
+        for l in 0..BLOCK {
+            let a = err2.0[l] / weight.0[l];
+            let b = generic.err2.0[l];
+            assert!((a - b).abs() <= STEP_REL * b.max(1e-30), "{}: residual", ex.label);
         }
     }
 }

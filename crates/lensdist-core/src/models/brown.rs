@@ -397,6 +397,41 @@ impl Model for Brown {
     }
 
     #[inline(always)]
+    fn residual_lanes(
+        &self,
+        dual_params: &[Dual<2>],
+        x: Lanes<BLOCK>,
+        y: Lanes<BLOCK>,
+        qx: Lanes<BLOCK>,
+        qy: Lanes<BLOCK>,
+    ) -> (Lanes<BLOCK>, Lanes<BLOCK>) {
+        if !self.analytic_jacobian() {
+            let (f, _) = self.map_with_jacobian_lanes(dual_params, x, y);
+            let (rx, ry) = (f[0] - qx, f[1] - qy);
+            return (rx * rx + ry * ry, Lanes([1.0; BLOCK]));
+        }
+        // The value alone, scaled by the denominator as in `newton_lanes`: D (f − q) =
+        // x N + D (T − q), no division.
+        let [k, d, p, ..] = self.split(&self.params);
+        let r2 = x * x + y * y;
+        let num = poly1_with_derivative(k, r2).0;
+        let den = if d.is_empty() {
+            Lanes([1.0; BLOCK])
+        } else {
+            poly1_with_derivative(d, r2).0
+        };
+        let (mut tx, mut ty) = (Lanes([0.0; BLOCK]), Lanes([0.0; BLOCK]));
+        if let [p1, p2] = *p {
+            let xy = x * y;
+            tx = xy * (2.0 * p1) + (r2 + x * x * 2.0) * p2;
+            ty = (r2 + y * y * 2.0) * p1 + xy * (2.0 * p2);
+        }
+        let rx = x * num + den * (tx - qx);
+        let ry = y * num + den * (ty - qy);
+        (rx * rx + ry * ry, den * den)
+    }
+
+    #[inline(always)]
     fn newton_lanes(
         &self,
         dual_params: &[Dual<2>],
