@@ -3,7 +3,7 @@
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use lensdist_core::models::brown::Brown;
-use lensdist_core::{batch, Direction, InverseOptions, PointInfo};
+use lensdist_core::{batch, Direction, InverseOptions, Model, PointInfo};
 use std::hint::black_box;
 
 fn grid(n: usize, half: f64) -> Vec<f64> {
@@ -35,17 +35,11 @@ fn bench(c: &mut Criterion) {
     });
     // The Azure Kinect rational camera of benchmarks/points.py, over its 6000×4000 frame
     // scaled (corner radius 1.26 in normalized units).
-    let kinect = [
-        0.5463702082633972,
-        -2.601414203643799,
-        0.0008451102185063064,
-        -0.0003721700340975076,
-        1.4684650897979736,
-        0.42450839281082153,
-        -2.430366039276123,
-        1.4001946449279785,
-    ];
-    let mk = Brown::from_opencv(Direction::Distortion, &kinect).unwrap();
+    let kinect = Brown::examples()
+        .into_iter()
+        .find(|e| e.label == "kinect-rational-8")
+        .expect("the Kinect example");
+    let mk = Brown::from_layout(Direction::Distortion, &kinect.layout, kinect.params).unwrap();
     let ideal_k = grid(100_000, 0.95);
     let mut distorted_k = vec![0.0; ideal_k.len()];
     batch::direct(&mk, &ideal_k, &mut distorted_k, 1);

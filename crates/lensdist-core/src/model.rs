@@ -213,8 +213,7 @@ pub trait Model: Send + Sync + Clone + 'static {
         qy: Lanes<BLOCK>,
     ) -> (Lanes<BLOCK>, Lanes<BLOCK>) {
         let (f, _) = self.map_with_jacobian_lanes(dual_params, x, y);
-        let (rx, ry) = (f[0] - qx, f[1] - qy);
-        (rx * rx + ry * ry, Lanes([1.0; BLOCK]))
+        residual_from_value(f, qx, qy)
     }
 
     /// An exact inverse of the direct map, where the model has one: `Some(NaN, NaN)` when
@@ -252,6 +251,13 @@ pub trait Model: Send + Sync + Clone + 'static {
     fn apply(&self, p: [f64; 2]) -> [f64; 2] {
         self.map(self.params(), p)
     }
+}
+
+/// |f − q|² with weight 1, from a map value.
+#[inline(always)]
+pub fn residual_from_value(f: [Lanes<BLOCK>; 2], qx: Lanes<BLOCK>, qy: Lanes<BLOCK>) -> (Lanes<BLOCK>, Lanes<BLOCK>) {
+    let (rx, ry) = (f[0] - qx, f[1] - qy);
+    (rx * rx + ry * ry, Lanes([1.0; BLOCK]))
 }
 
 /// The Newton step from a map value and Jacobian: dx = −J⁻¹ (f − q).

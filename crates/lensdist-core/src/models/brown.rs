@@ -18,7 +18,8 @@
 
 use super::common::{cauchy_root_bound, poly_add, poly_deriv, poly_mul};
 use crate::model::{
-    newton_from_jacobian, Direction, Example, LaneJac, Layout, Model, ModelError, NewtonLanes, ParamSpec, BLOCK,
+    newton_from_jacobian, residual_from_value, Direction, Example, LaneJac, Layout, Model, ModelError, NewtonLanes,
+    ParamSpec, BLOCK,
 };
 use crate::scalar::{poly1, poly1_with_derivative, Dual, Lanes, Real};
 
@@ -407,8 +408,7 @@ impl Model for Brown {
     ) -> (Lanes<BLOCK>, Lanes<BLOCK>) {
         if !self.analytic_jacobian() {
             let (f, _) = self.map_with_jacobian_lanes(dual_params, x, y);
-            let (rx, ry) = (f[0] - qx, f[1] - qy);
-            return (rx * rx + ry * ry, Lanes([1.0; BLOCK]));
+            return residual_from_value(f, qx, qy);
         }
         // The value alone, scaled by the denominator as in `newton_lanes`: D (f − q) =
         // x N + D (T − q), no division.
