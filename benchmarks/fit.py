@@ -18,18 +18,10 @@ import platform
 import time
 
 import numpy as np
+from _timing import best_of
 
 import lensdist as ld
 from lensdist.studies import grompone
-
-
-def best_of(fn, repeat):
-    best, out = float("inf"), None
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        out = fn()
-        best = min(best, time.perf_counter() - t0)
-    return best, out
 
 
 def numpy_fit(src, dst, order):

@@ -16,10 +16,10 @@ from __future__ import annotations
 import argparse
 import os
 import platform
-import time
 
 import cv2
 import numpy as np
+from _timing import best_of
 
 import lensdist as ld
 
@@ -45,15 +45,6 @@ CAMERAS = {
         ],
     ),
 }
-
-
-def best_of(fn, repeat):
-    best, out = float("inf"), None
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        out = fn()
-        best = min(best, time.perf_counter() - t0)
-    return best, out
 
 
 def methods(uv, K, Dv, m):

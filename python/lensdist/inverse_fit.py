@@ -18,6 +18,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .brown import Brown
+from .fit import _solve
 from .frame import Frame
 from .series import inverse_series, series_convergence_radius
 
@@ -239,15 +240,6 @@ def _unscale(
     return k, p
 
 
-def _lstsq(a: NDArray[np.float64], y: NDArray[np.float64]) -> NDArray[np.float64]:
-    # Column equilibration on top of the ρ scaling keeps high orders well conditioned.
-    norms = np.linalg.norm(a, axis=0)
-    norms[norms == 0] = 1.0
-    sol = np.linalg.lstsq(a / norms, y, rcond=None)[0]
-    out: NDArray[np.float64] = sol / norms
-    return out
-
-
 def fit_inverse(
     model: Brown,
     frame: Frame,
@@ -290,7 +282,7 @@ def fit_inverse(
         # The inverse's errors are in the ideal plane; the model's Jacobian J carries
         # them into the image, where the report measures them: fit J·(error).
         a, y = _to_image(m.jacobian(target), a, y)
-    c = _lstsq(a, y)
+    c = _solve(a, y)
     if criterion == "minimax":
         c = _minimax_radial(m, frame, n_coeffs, rho) if radial else _lawson(m, a, y, c, len(pts))
     k, p = _unscale(c, n_coeffs, n_p, rho)
@@ -360,7 +352,7 @@ def _lawson(
     w = np.full(n, 1.0 / n)
     for _ in range(LAWSON_PASSES):
         sw = np.sqrt(np.concatenate([w, w]))
-        c = _lstsq(a * sw[:, None], y * sw)
+        c = _solve(a * sw[:, None], y * sw)
         r = a @ c - y
         e = np.hypot(r[:n], r[n:])
         if e.max() < best_max:

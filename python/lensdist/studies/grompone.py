@@ -22,7 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from ..fit import fit
+from ..fit import _exponents, fit
 from ..zoo import model
 
 #: Sec. 3.1: the image and its centre of distortion.
@@ -44,19 +44,12 @@ def _poly_table_1(order: int) -> list[float]:
     −1e-8, quadratic 2e-5; P4 adds quartic 5e-12), linear parts (0.9, 0.1) and (0.1, 0.9),
     no constant — our reading of the table's "…"."""
     per = {4: 5.0e-12, 3: -1.0e-8, 2: 2.0e-5}
+    linear = {(1, 0): (0.9, 0.1), (0, 1): (0.1, 0.9)}
     a, b = [], []
-    for d in range(order, -1, -1):
-        for i in range(d, -1, -1):
-            j = d - i
-            if (i, j) == (1, 0):
-                a.append(0.9)
-                b.append(0.1)
-            elif (i, j) == (0, 1):
-                a.append(0.1)
-                b.append(0.9)
-            else:
-                a.append(per.get(d, 0.0))
-                b.append(per.get(d, 0.0))
+    for i, j in _exponents(order):
+        va, vb = linear.get((i, j), (per.get(i + j, 0.0),) * 2)
+        a.append(va)
+        b.append(vb)
     return a + b
 
 
