@@ -140,8 +140,10 @@ pub fn inverse_in<M: Model>(
     })
 }
 
-/// Runs [`inverse_serial`] compiled for AVX2 + FMA where the CPU has them: the block
-/// kernel's lanes then fill 256-bit registers (about 1.5× faster than SSE2 here).
+/// Runs [`inverse_serial`] compiled for the widest vector unit the CPU has. The block
+/// width follows the registers: with AVX-512's 32 registers a block of 16 points keeps
+/// its lanes in registers (about 1.2× faster than 8 lanes on AVX2 here, where 16 lanes
+/// spill and are slower); AVX2 + FMA is about 1.5× faster than the SSE2 baseline.
 fn inverse_dispatch<M: Model>(
     m: &M,
     src: &[f64],
@@ -152,13 +154,32 @@ fn inverse_dispatch<M: Model>(
 ) {
     #[cfg(target_arch = "x86_64")]
     {
-        if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
+        use std::arch::is_x86_feature_detected as has;
+        if has!("avx512f") && has!("avx512dq") && has!("avx512vl") && has!("fma") {
             // SAFETY: the features the function is compiled for were detected just above.
+            unsafe { inverse_serial_avx512(m, src, dst, inf, opts, frame) };
+            return;
+        }
+        if has!("avx2") && has!("fma") {
+            // SAFETY: as above.
             unsafe { inverse_serial_avx2(m, src, dst, inf, opts, frame) };
             return;
         }
     }
-    inverse_serial(m, src, dst, inf, opts, frame)
+    inverse_serial::<M, BLOCK>(m, src, dst, inf, opts, frame)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx512dq,avx512vl,avx2,fma")]
+unsafe fn inverse_serial_avx512<M: Model>(
+    m: &M,
+    src: &[f64],
+    dst: &mut [f64],
+    inf: &mut [PointInfo],
+    opts: &InverseOptions,
+    frame: &Frame,
+) {
+    inverse_serial::<M, 16>(m, src, dst, inf, opts, frame)
 }
 
 #[cfg(target_arch = "x86_64")]
@@ -171,12 +192,35 @@ unsafe fn inverse_serial_avx2<M: Model>(
     opts: &InverseOptions,
     frame: &Frame,
 ) {
-    inverse_serial(m, src, dst, inf, opts, frame)
+    inverse_serial::<M, 8>(m, src, dst, inf, opts, frame)
 }
 
-/// One thread's share of [`inverse_in`]: blocks of `BLOCK` points, then the remainder.
+/// Block widths [`inverse_dispatch`] may pick, whichever CPU runs it.
+pub const BLOCK_WIDTHS: [usize; 2] = [BLOCK, 16];
+
+/// [`inverse`] on one thread with a given block width and no CPU dispatch: lets the test
+/// suite check on any machine every width that some machine's dispatch picks.
+pub fn inverse_at_width<M: Model>(
+    m: &M,
+    width: usize,
+    pts: &[f64],
+    out: &mut [f64],
+    info: &mut [PointInfo],
+    opts: &InverseOptions,
+) {
+    let n = check_len(pts, out, 2);
+    assert_eq!(info.len(), n, "info buffer holds {} entries, expected {n}", info.len());
+    let frame = Frame::default();
+    match width {
+        BLOCK => inverse_serial::<M, BLOCK>(m, pts, out, info, opts, &frame),
+        16 => inverse_serial::<M, 16>(m, pts, out, info, opts, &frame),
+        _ => panic!("block width {width} is not one of {BLOCK_WIDTHS:?}"),
+    }
+}
+
+/// One thread's share of [`inverse_in`]: blocks of `B` points, then the remainder.
 #[inline(always)]
-fn inverse_serial<M: Model>(
+fn inverse_serial<M: Model, const B: usize>(
     m: &M,
     src: &[f64],
     dst: &mut [f64],
@@ -185,23 +229,23 @@ fn inverse_serial<M: Model>(
     frame: &Frame,
 ) {
     let dp = lift::<2>(m.params());
-    let blocks = src.len() / (2 * BLOCK);
-    let (src_b, src_r) = src.split_at(blocks * 2 * BLOCK);
-    let (dst_b, dst_r) = dst.split_at_mut(blocks * 2 * BLOCK);
-    let (inf_b, inf_r) = inf.split_at_mut(blocks * BLOCK);
-    let mut q = [[0.0; 2]; BLOCK];
-    let mut x = [[0.0; 2]; BLOCK];
+    let blocks = src.len() / (2 * B);
+    let (src_b, src_r) = src.split_at(blocks * 2 * B);
+    let (dst_b, dst_r) = dst.split_at_mut(blocks * 2 * B);
+    let (inf_b, inf_r) = inf.split_at_mut(blocks * B);
+    let mut q = [[0.0; 2]; B];
+    let mut x = [[0.0; 2]; B];
     for ((s, d), i) in src_b
-        .chunks_exact(2 * BLOCK)
-        .zip(dst_b.chunks_exact_mut(2 * BLOCK))
-        .zip(inf_b.chunks_exact_mut(BLOCK))
+        .chunks_exact(2 * B)
+        .zip(dst_b.chunks_exact_mut(2 * B))
+        .zip(inf_b.chunks_exact_mut(B))
     {
-        for l in 0..BLOCK {
+        for l in 0..B {
             q[l] = frame.pre.apply([s[2 * l], s[2 * l + 1]]);
         }
-        let i: &mut [PointInfo; BLOCK] = i.try_into().expect("chunk of BLOCK");
+        let i: &mut [PointInfo; B] = i.try_into().expect("chunk of B");
         invert_block(m, &dp, &q, opts, &mut x, i);
-        for l in 0..BLOCK {
+        for l in 0..B {
             let o = frame.post.apply(x[l]);
             d[2 * l] = o[0];
             d[2 * l + 1] = o[1];

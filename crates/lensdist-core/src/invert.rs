@@ -1,8 +1,8 @@
 //! Exact inversion of a direct map: a closed form where the model has one, otherwise a
 //! trust-region Newton iteration confined to the invertible domain, with a verdict per point.
 
-use crate::model::{Model, NewtonLanes, BLOCK};
-use crate::scalar::{Dual, Lanes};
+use crate::model::{Model, NewtonLanes};
+use crate::scalar::{Dual, Lanes, Real};
 
 /// What happened to one point.
 #[repr(u8)]
@@ -184,30 +184,30 @@ const BLOCK_STEPS: u32 = 3;
 /// for another Jacobian.
 const CHEAP_CHECK_FROM: u32 = 2;
 
-/// Inverts `BLOCK` points with branch-free Newton steps evaluated in lockstep (SIMD where
+/// Inverts `B` points with branch-free Newton steps evaluated in lockstep (SIMD where
 /// the model provides `map_with_jacobian_lanes`), then hands every lane that did not meet
 /// [`invert_point`]'s tolerance and domain tests to `invert_point` — so each result and
 /// verdict obeys `invert_point`'s rules; the easy points are just faster.
 #[inline(always)]
-pub fn invert_block<M: Model>(
+pub fn invert_block<M: Model, const B: usize>(
     m: &M,
     dp: &[Dual<2>],
-    q: &[[f64; 2]; BLOCK],
+    q: &[[f64; 2]; B],
     opts: &InverseOptions,
-    out: &mut [[f64; 2]; BLOCK],
-    info: &mut [PointInfo; BLOCK],
+    out: &mut [[f64; 2]; B],
+    info: &mut [PointInfo; B],
 ) {
     if m.has_closed_form_inverse() {
-        for l in 0..BLOCK {
+        for l in 0..B {
             let (xl, il) = invert_point(m, dp, q[l], opts);
             out[l] = xl;
             info[l] = il;
         }
         return;
     }
-    let mut qx = Lanes([0.0; BLOCK]);
-    let mut qy = Lanes([0.0; BLOCK]);
-    for l in 0..BLOCK {
+    let mut qx = Lanes([0.0; B]);
+    let mut qy = Lanes([0.0; B]);
+    for l in 0..B {
         qx.0[l] = q[l][0];
         qy.0[l] = q[l][1];
     }
@@ -223,7 +223,7 @@ pub fn invert_block<M: Model>(
         }
         // Stop early once every lane is there: easy blocks save a whole evaluation.
         // (|f − q|² = err2 / weight, compared without the division.)
-        if steps > 0 && (0..BLOCK).all(|l| n.err2.0[l] <= tol2.0[l] * n.weight.0[l]) {
+        if steps > 0 && (0..B).all(|l| n.err2.0[l] <= tol2.0[l] * n.weight.0[l]) {
             break;
         }
         x = x + n.dx;
@@ -236,8 +236,8 @@ pub fn invert_block<M: Model>(
             // value of J, far inside the 1e-12 round-trip bound). The Jacobian's sign
             // comes from the previous iterate, one round-off-sized step away.
             let (err2, weight) = m.residual_lanes(dp, x, y, qx, qy);
-            if (0..BLOCK).all(|l| err2.0[l] <= tol2.0[l] * weight.0[l]) {
-                let zero = Lanes([0.0; BLOCK]);
+            if (0..B).all(|l| err2.0[l] <= tol2.0[l] * weight.0[l]) {
+                let zero = Lanes([0.0; B]);
                 let done = NewtonLanes {
                     err2,
                     weight,
@@ -256,30 +256,36 @@ pub fn invert_block<M: Model>(
 /// hands the others to [`invert_point`].
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
-fn finish_block<M: Model>(
+fn finish_block<M: Model, const B: usize>(
     m: &M,
     dp: &[Dual<2>],
-    q: &[[f64; 2]; BLOCK],
+    q: &[[f64; 2]; B],
     opts: &InverseOptions,
-    x: Lanes<BLOCK>,
-    y: Lanes<BLOCK>,
-    n: &NewtonLanes,
-    tol2: Lanes<BLOCK>,
+    x: Lanes<B>,
+    y: Lanes<B>,
+    n: &NewtonLanes<B>,
+    tol2: Lanes<B>,
     steps: u32,
-    out: &mut [[f64; 2]; BLOCK],
-    info: &mut [PointInfo; BLOCK],
+    out: &mut [[f64; 2]; B],
+    info: &mut [PointInfo; B],
 ) {
     let r2max = opts.domain_radius * opts.domain_radius;
-    for l in 0..BLOCK {
-        let xp = [x.0[l] + n.dx.0[l], y.0[l] + n.dy.0[l]];
-        let inside = xp[0] * xp[0] + xp[1] * xp[1] < r2max && n.det.0[l] > 0.0;
-        // NaN anywhere fails these comparisons and takes the careful path.
-        if n.err2.0[l] <= tol2.0[l] * n.weight.0[l] && inside {
-            out[l] = xp;
+    let xp = x + n.dx;
+    let yp = y + n.dy;
+    // Whole lanes at a time: the division and root vectorize, where one lane at a time
+    // they are a tenth of the block's cost.
+    let residual = (n.err2 / n.weight).sqrt();
+    let r2 = xp * xp + yp * yp;
+    // NaN anywhere fails these comparisons and takes the careful path.
+    let ok = |l: usize| n.err2.0[l] <= tol2.0[l] * n.weight.0[l] && r2.0[l] < r2max && n.det.0[l] > 0.0;
+    let all_ok = (0..B).fold(true, |a, l| a & ok(l));
+    for l in 0..B {
+        if all_ok || ok(l) {
+            out[l] = [xp.0[l], yp.0[l]];
             info[l] = PointInfo {
                 status: Status::Converged,
                 iterations: steps,
-                residual: (n.err2.0[l] / n.weight.0[l]).sqrt(),
+                residual: residual.0[l],
             };
         } else {
             let (xl, il) = invert_point(m, dp, q[l], opts);

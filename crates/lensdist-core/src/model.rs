@@ -3,10 +3,11 @@
 
 use crate::scalar::{Dual, Lanes, Real};
 
-/// Points handled together by the block kernels (see [`crate::invert::invert_block`]).
+/// Points handled together by the block kernels where the CPU offers nothing wider than
+/// AVX2 (see [`crate::invert::invert_block`]; `batch` picks 16 with AVX-512).
 pub const BLOCK: usize = 8;
-/// Values and point Jacobians of `BLOCK` points, structure of arrays.
-pub type LaneJac = ([Lanes<BLOCK>; 2], [[Lanes<BLOCK>; 2]; 2]);
+/// Values and point Jacobians of `B` points, structure of arrays.
+pub type LaneJac<const B: usize> = ([Lanes<B>; 2], [[Lanes<B>; 2]; 2]);
 use std::collections::BTreeMap;
 use std::fmt;
 
@@ -100,15 +101,37 @@ impl ParamSpec {
     }
 }
 
+/// A block's values and Jacobians gathered from a per-point evaluation `jac`: the lane
+/// path of models without a formula over `Lanes`.
+#[inline(always)]
+pub fn lanes_by_point<const B: usize>(
+    x: Lanes<B>,
+    y: Lanes<B>,
+    jac: impl Fn([f64; 2]) -> ([f64; 2], [[f64; 2]; 2]),
+) -> LaneJac<B> {
+    let mut f = [Lanes([0.0; B]); 2];
+    let mut j = [[Lanes([0.0; B]); 2]; 2];
+    for l in 0..B {
+        let (fl, jl) = jac([x.0[l], y.0[l]]);
+        for a in 0..2 {
+            f[a].0[l] = fl[a];
+            for b in 0..2 {
+                j[a][b].0[l] = jl[a][b];
+            }
+        }
+    }
+    (f, j)
+}
+
 /// One Newton step for a block of points towards targets q: the residual |f(x) − q|² as
 /// `err2 / weight` (a model may scale both to save a division), the step, and a quantity
 /// with the sign of det J.
-pub struct NewtonLanes {
-    pub err2: Lanes<BLOCK>,
-    pub weight: Lanes<BLOCK>,
-    pub dx: Lanes<BLOCK>,
-    pub dy: Lanes<BLOCK>,
-    pub det: Lanes<BLOCK>,
+pub struct NewtonLanes<const B: usize> {
+    pub err2: Lanes<B>,
+    pub weight: Lanes<B>,
+    pub dx: Lanes<B>,
+    pub dy: Lanes<B>,
+    pub det: Lanes<B>,
 }
 
 /// A distortion model, written once over its scalar type.
@@ -165,37 +188,26 @@ pub trait Model: Send + Sync + Clone + 'static {
         dual_jacobian(self, dual_params, p)
     }
 
-    /// `map_with_jacobian` for `BLOCK` points at once (structure of arrays). The default
+    /// `map_with_jacobian` for `B` points at once (structure of arrays). The default
     /// loops over the lanes; a model whose Jacobian is written over `T: Real` can evaluate
     /// all lanes in one SIMD pass instead.
     #[inline(always)]
-    fn map_with_jacobian_lanes(&self, dual_params: &[Dual<2>], x: Lanes<BLOCK>, y: Lanes<BLOCK>) -> LaneJac {
-        let mut f = [Lanes([0.0; BLOCK]); 2];
-        let mut j = [[Lanes([0.0; BLOCK]); 2]; 2];
-        for l in 0..BLOCK {
-            let (fl, jl) = self.map_with_jacobian(dual_params, [x.0[l], y.0[l]]);
-            for a in 0..2 {
-                f[a].0[l] = fl[a];
-                for b in 0..2 {
-                    j[a][b].0[l] = jl[a][b];
-                }
-            }
-        }
-        (f, j)
+    fn map_with_jacobian_lanes<const B: usize>(&self, dual_params: &[Dual<2>], x: Lanes<B>, y: Lanes<B>) -> LaneJac<B> {
+        lanes_by_point(x, y, |p| self.map_with_jacobian(dual_params, p))
     }
 
     /// A Newton step of the block kernel at (x, y) towards (qx, qy). The default takes the
     /// map and Jacobian from `map_with_jacobian_lanes`; a model may fold the step into its
     /// own formula (Brown's rational layout saves one division per evaluation).
     #[inline(always)]
-    fn newton_lanes(
+    fn newton_lanes<const B: usize>(
         &self,
         dual_params: &[Dual<2>],
-        x: Lanes<BLOCK>,
-        y: Lanes<BLOCK>,
-        qx: Lanes<BLOCK>,
-        qy: Lanes<BLOCK>,
-    ) -> NewtonLanes {
+        x: Lanes<B>,
+        y: Lanes<B>,
+        qx: Lanes<B>,
+        qy: Lanes<B>,
+    ) -> NewtonLanes<B> {
         let (f, j) = self.map_with_jacobian_lanes(dual_params, x, y);
         newton_from_jacobian(f, j, qx, qy)
     }
@@ -204,14 +216,14 @@ pub trait Model: Send + Sync + Clone + 'static {
     /// that accepts a Newton iterate, without the Jacobian. The default evaluates the map
     /// with its Jacobian; a model may provide the value alone.
     #[inline(always)]
-    fn residual_lanes(
+    fn residual_lanes<const B: usize>(
         &self,
         dual_params: &[Dual<2>],
-        x: Lanes<BLOCK>,
-        y: Lanes<BLOCK>,
-        qx: Lanes<BLOCK>,
-        qy: Lanes<BLOCK>,
-    ) -> (Lanes<BLOCK>, Lanes<BLOCK>) {
+        x: Lanes<B>,
+        y: Lanes<B>,
+        qx: Lanes<B>,
+        qy: Lanes<B>,
+    ) -> (Lanes<B>, Lanes<B>) {
         let (f, _) = self.map_with_jacobian_lanes(dual_params, x, y);
         residual_from_value(f, qx, qy)
     }
@@ -236,9 +248,9 @@ pub trait Model: Send + Sync + Clone + 'static {
 
     /// `inverse_start` for a block of points.
     #[inline(always)]
-    fn inverse_start_lanes(&self, x: Lanes<BLOCK>, y: Lanes<BLOCK>) -> (Lanes<BLOCK>, Lanes<BLOCK>) {
+    fn inverse_start_lanes<const B: usize>(&self, x: Lanes<B>, y: Lanes<B>) -> (Lanes<B>, Lanes<B>) {
         let (mut sx, mut sy) = (x, y);
-        for l in 0..BLOCK {
+        for l in 0..B {
             let s = self.inverse_start([x.0[l], y.0[l]]);
             sx.0[l] = s[0];
             sy.0[l] = s[1];
@@ -255,26 +267,26 @@ pub trait Model: Send + Sync + Clone + 'static {
 
 /// |f − q|² with weight 1, from a map value.
 #[inline(always)]
-pub fn residual_from_value(f: [Lanes<BLOCK>; 2], qx: Lanes<BLOCK>, qy: Lanes<BLOCK>) -> (Lanes<BLOCK>, Lanes<BLOCK>) {
+pub fn residual_from_value<const B: usize>(f: [Lanes<B>; 2], qx: Lanes<B>, qy: Lanes<B>) -> (Lanes<B>, Lanes<B>) {
     let (rx, ry) = (f[0] - qx, f[1] - qy);
-    (rx * rx + ry * ry, Lanes([1.0; BLOCK]))
+    (rx * rx + ry * ry, Lanes([1.0; B]))
 }
 
 /// The Newton step from a map value and Jacobian: dx = −J⁻¹ (f − q).
 #[inline(always)]
-pub fn newton_from_jacobian(
-    f: [Lanes<BLOCK>; 2],
-    j: [[Lanes<BLOCK>; 2]; 2],
-    qx: Lanes<BLOCK>,
-    qy: Lanes<BLOCK>,
-) -> NewtonLanes {
+pub fn newton_from_jacobian<const B: usize>(
+    f: [Lanes<B>; 2],
+    j: [[Lanes<B>; 2]; 2],
+    qx: Lanes<B>,
+    qy: Lanes<B>,
+) -> NewtonLanes<B> {
     let rx = f[0] - qx;
     let ry = f[1] - qy;
     let det = j[0][0] * j[1][1] - j[0][1] * j[1][0];
     let inv = det.recip();
     NewtonLanes {
         err2: rx * rx + ry * ry,
-        weight: Lanes([1.0; BLOCK]),
+        weight: Lanes([1.0; B]),
         dx: (j[0][1] * ry - j[1][1] * rx) * inv,
         dy: (j[1][0] * rx - j[0][0] * ry) * inv,
         det,

@@ -122,6 +122,15 @@ pub trait DynModel: Send + Sync {
         frame: &Frame,
         threads: usize,
     );
+    /// [`batch::inverse_at_width`]: the block kernel at one of [`batch::BLOCK_WIDTHS`].
+    fn inverse_at_width(
+        &self,
+        width: usize,
+        pts: &[f64],
+        out: &mut [f64],
+        info: &mut [PointInfo],
+        opts: &InverseOptions,
+    );
     /// The 2×2 point Jacobian of the direct map, row-major, four values per point.
     fn jacobian_point(&self, pts: &[f64], out: &mut [f64], threads: usize);
     /// The point Jacobian by dual numbers even where the model has an analytic override:
@@ -165,6 +174,16 @@ impl<M: Model> DynModel for Erased<M> {
         threads: usize,
     ) {
         batch::inverse_in(&self.0, pts, out, info, opts, frame, threads)
+    }
+    fn inverse_at_width(
+        &self,
+        width: usize,
+        pts: &[f64],
+        out: &mut [f64],
+        info: &mut [PointInfo],
+        opts: &InverseOptions,
+    ) {
+        batch::inverse_at_width(&self.0, width, pts, out, info, opts)
     }
     fn jacobian_point(&self, pts: &[f64], out: &mut [f64], threads: usize) {
         batch::jacobian_point(&self.0, pts, out, threads)

@@ -188,6 +188,56 @@ fn jacobians_match_duals_and_central_differences() {
 }
 
 #[test]
+fn every_block_width_agrees_with_the_point_inverse() {
+    // The batch kernel inverts blocks of points in lockstep at the width the CPU's vector
+    // unit suits; each width must give every point the verdict of the one-point inverse
+    // and the same preimage to round-off (a block keeps an unpolished last iterate).
+    for c in cases() {
+        let tol = ROUND_TRIP_TOL * c.radius.max(1.0);
+        let mut pts: Vec<[f64; 2]> = fixed_points(c.radius).iter().map(|&x| direct1(&*c.model, x)).collect();
+        // Targets past the fold and non-finite ones, inside blocks of good points.
+        pts.insert(5, [f64::NAN, 0.0]);
+        if c.domain.is_finite() {
+            let far = direct1(&*c.model, [1.5 * c.domain, 0.0]);
+            pts.insert(20, far);
+        }
+        let flat: Vec<f64> = pts.iter().flatten().copied().collect();
+        let opts = InverseOptions {
+            domain_radius: c.domain,
+            ..Default::default()
+        };
+        for width in lensdist_core::batch::BLOCK_WIDTHS {
+            let mut out = vec![0.0; flat.len()];
+            let mut info = vec![PointInfo::default(); pts.len()];
+            c.model.inverse_at_width(width, &flat, &mut out, &mut info, &opts);
+            for (i, &q) in pts.iter().enumerate() {
+                let (one, one_info) = inverse1(&*c.model, q, c.domain);
+                let got = [out[2 * i], out[2 * i + 1]];
+                assert_eq!(
+                    info[i].status, one_info.status,
+                    "{} width {width}: point {i} {q:?}",
+                    c.label
+                );
+                if one_info.status == Status::Converged {
+                    assert!(
+                        dist(got, one) <= tol,
+                        "{} width {width}: point {i} off by {:e}",
+                        c.label,
+                        dist(got, one)
+                    );
+                } else {
+                    assert!(
+                        got[0].is_nan() && got[1].is_nan(),
+                        "{} width {width}: point {i}",
+                        c.label
+                    );
+                }
+            }
+        }
+    }
+}
+
+#[test]
 fn registry_dispatch_equals_direct_call() {
     use lensdist_core::models::brown::Brown;
     use lensdist_core::Model;

@@ -19,7 +19,7 @@
 use super::common::{cauchy_root_bound, poly_add, poly_deriv, poly_mul};
 use crate::model::{
     newton_from_jacobian, residual_from_value, Direction, Example, LaneJac, Layout, Model, ModelError, NewtonLanes,
-    ParamSpec, BLOCK,
+    ParamSpec,
 };
 use crate::scalar::{poly1, poly1_with_derivative, Dual, Lanes, Real};
 
@@ -179,12 +179,10 @@ impl Brown {
         // ∂(x R)/∂x = R + x · R'(r²) · 2x
         let g = drad * 2.0;
         let gxy = g * x * y;
-        let mut f = [x * radial, y * radial];
+        let (tx, ty) = self.decentering(x, y, r2);
+        let f = [x * radial + tx, y * radial + ty];
         let mut j = [[radial + g * x * x, gxy], [gxy, radial + g * y * y]];
         if let [p1, p2] = *p {
-            let xy = x * y;
-            f[0] = f[0] + xy * (2.0 * p1) + (r2 + x * x * 2.0) * p2;
-            f[1] = f[1] + (r2 + y * y * 2.0) * p1 + xy * (2.0 * p2);
             let cross = x * (2.0 * p1) + y * (2.0 * p2);
             j[0][0] = j[0][0] + y * (2.0 * p1) + x * (6.0 * p2);
             j[0][1] = j[0][1] + cross;
@@ -194,9 +192,25 @@ impl Brown {
         (f, j)
     }
 
+    /// OpenCV's decentering term (p1, p2) at (x, y) with r² = x² + y²; zero without p.
+    #[inline(always)]
+    fn decentering<T: Real>(&self, x: T, y: T, r2: T) -> (T, T) {
+        let [_, _, p, ..] = self.split(&self.params);
+        match *p {
+            [p1, p2] => {
+                let xy = x * y;
+                (
+                    xy * (2.0 * p1) + (r2 + x * x * 2.0) * p2,
+                    (r2 + y * y * 2.0) * p1 + xy * (2.0 * p2),
+                )
+            }
+            _ => (T::cst(0.0), T::cst(0.0)),
+        }
+    }
+
     /// The radial factor R(r²) of a block of points.
     #[inline(always)]
-    fn radial_lanes(&self, x: Lanes<BLOCK>, y: Lanes<BLOCK>) -> Lanes<BLOCK> {
+    fn radial_lanes<const B: usize>(&self, x: Lanes<B>, y: Lanes<B>) -> Lanes<B> {
         let [k, d, ..] = self.split(&self.params);
         let r2 = x * x + y * y;
         let mut f = poly1_with_derivative(k, r2).0;
@@ -207,9 +221,9 @@ impl Brown {
     }
 
     /// q / R(|q|²) per lane, for layouts without the analytic map.
-    fn safe_start_lanes(&self, x: Lanes<BLOCK>, y: Lanes<BLOCK>, r: Lanes<BLOCK>) -> (Lanes<BLOCK>, Lanes<BLOCK>) {
+    fn safe_start_lanes<const B: usize>(&self, x: Lanes<B>, y: Lanes<B>, r: Lanes<B>) -> (Lanes<B>, Lanes<B>) {
         let (mut sx, mut sy) = (x, y);
-        for l in 0..BLOCK {
+        for l in 0..B {
             let rl = r.0[l];
             let inv = if rl > 0.1 && rl.is_finite() { 1.0 / rl } else { 1.0 };
             sx.0[l] *= inv;
@@ -379,67 +393,51 @@ impl Model for Brown {
     }
 
     #[inline(always)]
-    fn map_with_jacobian_lanes(&self, dual_params: &[Dual<2>], x: Lanes<BLOCK>, y: Lanes<BLOCK>) -> LaneJac {
+    fn map_with_jacobian_lanes<const B: usize>(&self, dual_params: &[Dual<2>], x: Lanes<B>, y: Lanes<B>) -> LaneJac<B> {
         if !self.analytic_jacobian() {
-            let mut f = [Lanes([0.0; BLOCK]); 2];
-            let mut j = [[Lanes([0.0; BLOCK]); 2]; 2];
-            for l in 0..BLOCK {
-                let (fl, jl) = crate::model::dual_jacobian(self, dual_params, [x.0[l], y.0[l]]);
-                f[0].0[l] = fl[0];
-                f[1].0[l] = fl[1];
-                j[0][0].0[l] = jl[0][0];
-                j[0][1].0[l] = jl[0][1];
-                j[1][0].0[l] = jl[1][0];
-                j[1][1].0[l] = jl[1][1];
-            }
-            return (f, j);
+            return crate::model::lanes_by_point(x, y, |p| crate::model::dual_jacobian(self, dual_params, p));
         }
         self.jacobian_kdp(x, y)
     }
 
     #[inline(always)]
-    fn residual_lanes(
+    fn residual_lanes<const B: usize>(
         &self,
         dual_params: &[Dual<2>],
-        x: Lanes<BLOCK>,
-        y: Lanes<BLOCK>,
-        qx: Lanes<BLOCK>,
-        qy: Lanes<BLOCK>,
-    ) -> (Lanes<BLOCK>, Lanes<BLOCK>) {
+        x: Lanes<B>,
+        y: Lanes<B>,
+        qx: Lanes<B>,
+        qy: Lanes<B>,
+    ) -> (Lanes<B>, Lanes<B>) {
         if !self.analytic_jacobian() {
             let (f, _) = self.map_with_jacobian_lanes(dual_params, x, y);
             return residual_from_value(f, qx, qy);
         }
         // The value alone, scaled by the denominator as in `newton_lanes`: D (f − q) =
         // x N + D (T − q), no division.
-        let [k, d, p, ..] = self.split(&self.params);
+        let [k, d, ..] = self.split(&self.params);
         let r2 = x * x + y * y;
         let num = poly1_with_derivative(k, r2).0;
         let den = if d.is_empty() {
-            Lanes([1.0; BLOCK])
+            Lanes([1.0; B])
         } else {
             poly1_with_derivative(d, r2).0
         };
-        let (mut tx, mut ty) = (Lanes([0.0; BLOCK]), Lanes([0.0; BLOCK]));
-        if let [p1, p2] = *p {
-            let xy = x * y;
-            tx = xy * (2.0 * p1) + (r2 + x * x * 2.0) * p2;
-            ty = (r2 + y * y * 2.0) * p1 + xy * (2.0 * p2);
-        }
+        let (tx, ty) = self.decentering(x, y, r2);
         let rx = x * num + den * (tx - qx);
         let ry = y * num + den * (ty - qy);
         (rx * rx + ry * ry, den * den)
     }
 
     #[inline(always)]
-    fn newton_lanes(
+    fn newton_lanes<const B: usize>(
         &self,
         dual_params: &[Dual<2>],
-        x: Lanes<BLOCK>,
-        y: Lanes<BLOCK>,
-        qx: Lanes<BLOCK>,
-        qy: Lanes<BLOCK>,
-    ) -> NewtonLanes {
+        x: Lanes<B>,
+        y: Lanes<B>,
+        qx: Lanes<B>,
+        qy: Lanes<B>,
+    ) -> NewtonLanes<B> {
         if !self.analytic_jacobian() || self.n_d == 0 {
             let (f, j) = self.map_with_jacobian_lanes(dual_params, x, y);
             return newton_from_jacobian(f, j, qx, qy);
@@ -452,12 +450,9 @@ impl Model for Brown {
         let r2 = x * x + y * y;
         let (num, dnum) = poly1_with_derivative(k, r2);
         let (den, dden) = poly1_with_derivative(d, r2);
-        let (mut tx, mut ty) = (Lanes([0.0; BLOCK]), Lanes([0.0; BLOCK]));
-        let mut jt = [[Lanes([0.0; BLOCK]); 2]; 2];
+        let (tx, ty) = self.decentering(x, y, r2);
+        let mut jt = [[Lanes([0.0; B]); 2]; 2];
         if let [p1, p2] = *p {
-            let xy = x * y;
-            tx = xy * (2.0 * p1) + (r2 + x * x * 2.0) * p2;
-            ty = (r2 + y * y * 2.0) * p1 + xy * (2.0 * p2);
             let cross = x * (2.0 * p1) + y * (2.0 * p2);
             jt = [
                 [y * (2.0 * p1) + x * (6.0 * p2), cross],
@@ -486,24 +481,31 @@ impl Model for Brown {
     }
 
     #[inline(always)]
-    fn inverse_start_lanes(&self, x: Lanes<BLOCK>, y: Lanes<BLOCK>) -> (Lanes<BLOCK>, Lanes<BLOCK>) {
-        // Two steps of OpenCV's fixed point x ← x + (q − f(x)) / R(x): the first is
-        // q / R(q); the second takes the start close enough that two Newton steps reach
-        // round-off, which saves the block a Jacobian evaluation.
-        let mut sx = x;
-        let mut sy = y;
+    fn inverse_start_lanes<const B: usize>(&self, x: Lanes<B>, y: Lanes<B>) -> (Lanes<B>, Lanes<B>) {
+        if !self.analytic_jacobian() {
+            return self.safe_start_lanes(x, y, self.radial_lanes(x, y));
+        }
+        // Two steps of OpenCV's fixed point s ← (q − T(s)) / R(s), with T the decentering
+        // term: the first is q / R(q); the second takes the start close enough that two
+        // Newton steps reach round-off, which saves the block a Jacobian evaluation.
+        // D / N is R's reciprocal in one division; a factor outside (0.1, ∞), past a pole
+        // or a fold, falls back to 1 (the block's verdict then sends the lane to Newton).
+        let [k, d, ..] = self.split(&self.params);
+        let (mut sx, mut sy) = (x, y);
         for _ in 0..2 {
-            let r = self.radial_lanes(sx, sy);
-            let (f, _) = if self.analytic_jacobian() {
-                self.jacobian_kdp(sx, sy)
+            let r2 = sx * sx + sy * sy;
+            let num = poly1_with_derivative(k, r2).0;
+            let inv = if d.is_empty() {
+                num.recip()
             } else {
-                return self.safe_start_lanes(x, y, r);
+                poly1_with_derivative(d, r2).0 / num
             };
-            for l in 0..BLOCK {
-                let rl = r.0[l];
-                let inv = if rl > 0.1 && rl.is_finite() { 1.0 / rl } else { 1.0 };
-                sx.0[l] += (x.0[l] - f[0].0[l]) * inv;
-                sy.0[l] += (y.0[l] - f[1].0[l]) * inv;
+            let (tx, ty) = self.decentering(sx, sy, r2);
+            for l in 0..B {
+                let il = inv.0[l];
+                let il = if il > 0.0 && il < 10.0 { il } else { 1.0 };
+                sx.0[l] = (x.0[l] - tx.0[l]) * il;
+                sy.0[l] = (y.0[l] - ty.0[l]) * il;
             }
         }
         (sx, sy)
