@@ -1,6 +1,6 @@
 """Point undistortion: lensdist against OpenCV, in one run.
 
-    python benchmarks/points.py [--points 1000000] [--repeat 5]
+    python benchmarks/points.py [--points 1000000] [--repeat 5] [--simd avx2]
 
 1,000,000 distorted pixels spread uniformly over a 6000×4000 frame, for two real cameras
 scaled to that frame: OpenCV's sample camera (5 coefficients) and an Azure Kinect's
@@ -8,7 +8,9 @@ rational model (8 coefficients). Timed in the same process: cv2.undistortPoints 
 default (5 fixed-point iterations), cv2.undistortPoints to convergence (20 iterations, eps
 1e-9), lensdist on 1 thread and on all threads, and a plain copy of the same array (the
 memory-bound floor). The error of each is the round trip |distort(result) − input| in
-pixels, with lensdist's exact distort (equal to cv2.projectPoints to 1e-12).
+pixels, with lensdist's exact distort (equal to cv2.projectPoints to 1e-12). `--simd`
+caps lensdist's vector instruction set (LENSDIST_SIMD) to measure what a CPU with a
+narrower vector unit gets.
 """
 
 from __future__ import annotations
@@ -72,7 +74,7 @@ def run(n: int, repeat: int) -> None:
     print(
         f"{n:,} points over {W}×{H}; best of {repeat}; {os.cpu_count()} cores; "
         f"OpenCV {cv2.__version__}, lensdist {ld.__version__}, "
-        f"{platform.processor() or platform.machine()}"
+        f"{platform.processor() or platform.machine()}, lensdist SIMD {ld.simd()}"
     )
     for name, (f, D) in CAMERAS.items():
         K = np.array([[f, 0, W / 2], [0, f, H / 2], [0, 0, 1.0]])
@@ -104,5 +106,9 @@ if __name__ == "__main__":
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--points", type=int, default=1_000_000)
     ap.add_argument("--repeat", type=int, default=5)
+    ap.add_argument("--simd", choices=["avx512", "avx2", "baseline"])
     a = ap.parse_args()
+    if a.simd:
+        # Read by the core at its first inverse, which comes after this.
+        os.environ["LENSDIST_SIMD"] = a.simd
     run(a.points, a.repeat)

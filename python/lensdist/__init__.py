@@ -33,6 +33,13 @@ def models() -> list[str]:
     return [name for name, *_ in _core.models()]
 
 
+def simd() -> str:
+    """The vector instruction set the batch inverse runs on: ``"avx512"`` (16 points per
+    block), ``"avx2"`` or ``"baseline"`` (8). The widest the CPU has, capped by the
+    environment variable ``LENSDIST_SIMD`` (read once: at the first inverse or call of this)."""
+    return _core.simd()
+
+
 __all__ = [
     "Brown",
     "Conversion",
@@ -59,5 +66,6 @@ __all__ = [
     "registry",
     "series_convergence_radius",
     "series_inverse",
+    "simd",
     "undistort_pixels",
 ]

@@ -140,10 +140,50 @@ pub fn inverse_in<M: Model>(
     })
 }
 
-/// Runs [`inverse_serial`] compiled for the widest vector unit the CPU has. The block
-/// width follows the registers: with AVX-512's 32 registers a block of 16 points keeps
-/// its lanes in registers (about 1.2× faster than 8 lanes on AVX2 here, where 16 lanes
-/// spill and are slower); AVX2 + FMA is about 1.5× faster than the SSE2 baseline.
+/// The vector instruction sets the block kernels may use, widest first.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
+pub enum Simd {
+    /// The x86-64 baseline (or any other architecture): 8 lanes.
+    Baseline,
+    /// AVX2 + FMA: 8 lanes.
+    Avx2,
+    /// AVX-512 (F, DQ, VL) + FMA: 16 lanes.
+    Avx512,
+}
+
+/// The instruction set the block kernels use: the widest the CPU has, capped by the
+/// environment variable `LENSDIST_SIMD` (`baseline`, `avx2` or `avx512`; read once) so that
+/// benchmarks can measure what a machine with a narrower vector unit would get.
+pub fn simd() -> Simd {
+    static LEVEL: OnceLock<Simd> = OnceLock::new();
+    *LEVEL.get_or_init(|| {
+        let cap = match std::env::var("LENSDIST_SIMD").as_deref() {
+            Ok("baseline") | Ok("sse2") => Simd::Baseline,
+            Ok("avx2") => Simd::Avx2,
+            _ => Simd::Avx512,
+        };
+        detected_simd().min(cap)
+    })
+}
+
+fn detected_simd() -> Simd {
+    #[cfg(target_arch = "x86_64")]
+    {
+        use std::arch::is_x86_feature_detected as has;
+        if has!("avx512f") && has!("avx512dq") && has!("avx512vl") && has!("fma") {
+            return Simd::Avx512;
+        }
+        if has!("avx2") && has!("fma") {
+            return Simd::Avx2;
+        }
+    }
+    Simd::Baseline
+}
+
+/// Runs [`inverse_serial`] compiled for [`simd`]'s instruction set. The block width
+/// follows the registers: with AVX-512's 32 registers a block of 16 points keeps its
+/// lanes in registers (about 1.2× faster than 8 lanes on AVX2 here, where 16 lanes spill
+/// and are slower); AVX2 + FMA is about 1.5× faster than the SSE2 baseline.
 fn inverse_dispatch<M: Model>(
     m: &M,
     src: &[f64],
@@ -152,21 +192,15 @@ fn inverse_dispatch<M: Model>(
     opts: &InverseOptions,
     frame: &Frame,
 ) {
-    #[cfg(target_arch = "x86_64")]
-    {
-        use std::arch::is_x86_feature_detected as has;
-        if has!("avx512f") && has!("avx512dq") && has!("avx512vl") && has!("fma") {
-            // SAFETY: the features the function is compiled for were detected just above.
-            unsafe { inverse_serial_avx512(m, src, dst, inf, opts, frame) };
-            return;
-        }
-        if has!("avx2") && has!("fma") {
-            // SAFETY: as above.
-            unsafe { inverse_serial_avx2(m, src, dst, inf, opts, frame) };
-            return;
-        }
+    match simd() {
+        // SAFETY: `simd` returns a level only where the CPU has its features.
+        #[cfg(target_arch = "x86_64")]
+        Simd::Avx512 => unsafe { inverse_serial_avx512(m, src, dst, inf, opts, frame) },
+        // SAFETY: as above.
+        #[cfg(target_arch = "x86_64")]
+        Simd::Avx2 => unsafe { inverse_serial_avx2(m, src, dst, inf, opts, frame) },
+        _ => inverse_serial::<M, BLOCK>(m, src, dst, inf, opts, frame),
     }
-    inverse_serial::<M, BLOCK>(m, src, dst, inf, opts, frame)
 }
 
 #[cfg(target_arch = "x86_64")]

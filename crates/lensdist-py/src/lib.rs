@@ -251,6 +251,16 @@ fn jacobian<'py>(
     Ok(PyArray1::from_vec(py, out))
 }
 
+/// The vector instruction set of the batch inverse: "avx512", "avx2" or "baseline".
+#[pyfunction]
+fn simd() -> &'static str {
+    match lensdist_core::batch::simd() {
+        lensdist_core::batch::Simd::Avx512 => "avx512",
+        lensdist_core::batch::Simd::Avx2 => "avx2",
+        lensdist_core::batch::Simd::Baseline => "baseline",
+    }
+}
+
 /// b1..b_order of the inverse series of r' = r (1 + k1 r² + …) (Drap & Lefèvre).
 #[pyfunction]
 fn inverse_series(k: Vec<f64>, order: usize) -> Vec<f64> {
@@ -268,5 +278,6 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(inverse, m)?)?;
     m.add_function(wrap_pyfunction!(jacobian, m)?)?;
     m.add_function(wrap_pyfunction!(inverse_series, m)?)?;
+    m.add_function(wrap_pyfunction!(simd, m)?)?;
     Ok(())
 }
