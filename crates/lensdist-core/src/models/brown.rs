@@ -451,6 +451,9 @@ impl Model for Brown {
         let (num, dnum) = poly1_with_derivative(k, r2);
         let (den, dden) = poly1_with_derivative(d, r2);
         let (tx, ty) = self.decentering(x, y, r2);
+        // J_T is written out here and in `jacobian_kdp` rather than shared: a shared helper
+        // changed the code generated for the whole block kernel and made the 5-coefficient
+        // camera 18 % slower (criterion, alternating binaries).
         let mut jt = [[Lanes([0.0; B]); 2]; 2];
         if let [p1, p2] = *p {
             let cross = x * (2.0 * p1) + y * (2.0 * p2);
