@@ -1,7 +1,7 @@
 //! Batch kernels over flat `[x0, y0, x1, y1, …]` buffers, split across a rayon pool.
 
 use crate::invert::{invert_block, invert_point, InverseOptions, PointInfo};
-use crate::model::{lift, param_jacobian, Model, BLOCK};
+use crate::model::{lift, param_jacobian, Model, BLOCK, WIDE_BLOCK};
 use rayon::prelude::*;
 use std::collections::HashMap;
 use std::sync::{Arc, Mutex, OnceLock};
@@ -213,7 +213,7 @@ unsafe fn inverse_serial_avx512<M: Model>(
     opts: &InverseOptions,
     frame: &Frame,
 ) {
-    inverse_serial::<M, 16>(m, src, dst, inf, opts, frame)
+    inverse_serial::<M, WIDE_BLOCK>(m, src, dst, inf, opts, frame)
 }
 
 #[cfg(target_arch = "x86_64")]
@@ -226,11 +226,11 @@ unsafe fn inverse_serial_avx2<M: Model>(
     opts: &InverseOptions,
     frame: &Frame,
 ) {
-    inverse_serial::<M, 8>(m, src, dst, inf, opts, frame)
+    inverse_serial::<M, BLOCK>(m, src, dst, inf, opts, frame)
 }
 
-/// Block widths [`inverse_dispatch`] may pick, whichever CPU runs it.
-pub const BLOCK_WIDTHS: [usize; 2] = [BLOCK, 16];
+/// Block widths the batch inverse may pick (see [`simd`]), whichever CPU runs it.
+pub const BLOCK_WIDTHS: [usize; 2] = [BLOCK, WIDE_BLOCK];
 
 /// [`inverse`] on one thread with a given block width and no CPU dispatch: lets the test
 /// suite check on any machine every width that some machine's dispatch picks.
@@ -247,7 +247,7 @@ pub fn inverse_at_width<M: Model>(
     let frame = Frame::default();
     match width {
         BLOCK => inverse_serial::<M, BLOCK>(m, pts, out, info, opts, &frame),
-        16 => inverse_serial::<M, 16>(m, pts, out, info, opts, &frame),
+        WIDE_BLOCK => inverse_serial::<M, WIDE_BLOCK>(m, pts, out, info, opts, &frame),
         _ => panic!("block width {width} is not one of {BLOCK_WIDTHS:?}"),
     }
 }

@@ -4,8 +4,10 @@
 use crate::scalar::{Dual, Lanes, Real};
 
 /// Points handled together by the block kernels where the CPU offers nothing wider than
-/// AVX2 (see [`crate::invert::invert_block`]; `batch` picks 16 with AVX-512).
+/// AVX2 (see [`crate::invert::invert_block`]; `batch` picks [`WIDE_BLOCK`] with AVX-512).
 pub const BLOCK: usize = 8;
+/// Points per block under AVX-512, whose 32 vector registers hold 16 lanes.
+pub const WIDE_BLOCK: usize = 16;
 /// Values and point Jacobians of `B` points, structure of arrays.
 pub type LaneJac<const B: usize> = ([Lanes<B>; 2], [[Lanes<B>; 2]; 2]);
 use std::collections::BTreeMap;
