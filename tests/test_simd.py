@@ -27,8 +27,12 @@ import json, sys
 import numpy as np
 import lensdist as ld
 q = np.array(json.loads(sys.stdin.read()))
-m = ld.Brown.from_opencv([0.5463702, -2.6014142, 0.00084511, -0.00037217, 1.4684651,
-                          0.4245084, -2.4303660, 1.4001946])
+from lensdist import _core
+from lensdist._model import RegistryModel
+# The Azure Kinect rational camera of the shared Rust suite and the benchmark.
+kinect = [e for e in _core.examples("brown") if e[0] == "kinect-rational-8"]
+_, direction, layout, params, _ = kinect[0]
+m = RegistryModel("brown", layout, params, direction)
 x, info = m.undistort(q, return_info=True, threads=1)
 print(json.dumps({"simd": ld.simd(), "x": np.nan_to_num(x, nan=1e300).tolist(),
                   "converged": info.converged.tolist()}))
