@@ -97,3 +97,18 @@ def test_jacobian_wrt(model):
 def test_frozen(model):
     with pytest.raises(AttributeError):
         model.k = (0.0,)  # type: ignore[misc]
+
+
+@pytest.mark.parametrize("shape", [(5, 1), (1, 5), (8, 1), (1, 14), (4,)])
+def test_from_opencv_takes_opencvs_column_and_row(shape):
+    # cv2.calibrateCamera returns (1, N), cv2.FileStorage's getNode().mat() (N, 1).
+    n = max(shape)
+    c = np.arange(1, n + 1, dtype=np.float64).reshape(shape) * 1e-3
+    assert ld.Brown.from_opencv(c) == ld.Brown.from_opencv(c.ravel().tolist())
+
+
+@pytest.mark.parametrize("shape", [(2, 5), (5, 2), (2, 2)])
+def test_from_opencv_refuses_other_2d_shapes_naming_them(shape):
+    c = np.zeros(shape)
+    with pytest.raises(ValueError, match=rf"got shape \({shape[0]}, {shape[1]}\)"):
+        ld.Brown.from_opencv(c)

@@ -6,6 +6,8 @@ import numpy as np
 import pytest
 
 import lensdist as ld
+from lensdist import _core
+from lensdist.brown import infer_layout
 
 #: Closed forms polish their roots with Newton on the cubic: round-off of O(1) radii.
 CLOSED_FORM_TOL = 1e-13
@@ -24,7 +26,8 @@ def test_model_builds_from_a_parameter_vector():
     m = ld.model("polynomial", np.zeros(2 * 15))  # order 4: 15 monomials per axis
     assert m.layout() == {"a": 15, "b": 15}
     assert m.param_names[:3] == ("a1", "a2", "a3")
-    b = ld.model("brown", [-0.266373, -0.038589, 0.001783, -0.000281, 0.238392])
+    # Five values are k1 k2 k3 p1 p2, the core's order (OpenCV's goes through from_opencv).
+    b = ld.model("brown", [-0.266373, -0.038589, 0.238392, 0.001783, -0.000281])
     assert isinstance(b, ld.Brown) and b.k == (-0.266373, -0.038589, 0.238392)
     fov = ld.model("fov", [1.0, 0.5, 0.1])
     assert fov.param_names == ("k0", "omega", "k2")
@@ -94,3 +97,48 @@ def test_fitzgibbon_closed_form_and_its_limit():
     rd = d[ok, 0]
     np.testing.assert_allclose(rd / (1 + lam * rd**2), ru[ok], rtol=0, atol=1e-15)
     assert np.isnan(d[~ok]).all() and (info.n_outside_domain == (~ok).sum())
+
+
+def _examples():
+    for name in ld.models():
+        for label, direction, layout, params, _ in _core.examples(name):
+            yield pytest.param(name, direction, layout, params, id=f"{name}-{label}")
+
+
+@pytest.mark.parametrize(("name", "direction", "layout", "params"), list(_examples()))
+def test_model_round_trips_through_name_and_params(name, direction, layout, params):
+    m = ld.model(name, params, direction=direction, layout=layout)
+    assert m.name == name and m.layout() == layout
+    np.testing.assert_array_equal(m.params, params)
+    assert ld.model(m.name, m.params, direction=m.direction, layout=m.layout()) == m
+    if name != "brown" or m.layout() == infer_layout(len(params)):
+        assert ld.model(m.name, m.params, direction=m.direction) == m
+        if m.direction == ld.registry()[name].default_direction:
+            assert ld.model(m.name, m.params) == m
+    # The centre travels as a change of coordinates, for every model.
+    c = ld.model(name, params, direction=direction, center=CENTER, layout=layout)
+    assert c.name == name and c.center == CENTER
+    back = ld.model(c.name, c.params, direction=c.direction, center=c.center, layout=c.layout())
+    assert back == c
+    p = np.array([[0.1, -0.05]]) + CENTER
+    np.testing.assert_array_equal(back.distort(p), c.distort(p))
+
+
+#: Any centre away from the origin, in the example's units.
+CENTER = (0.125, -0.0625)
+
+
+def test_brown_params_are_the_core_order_and_counts_name_their_layout():
+    m = ld.Brown.from_opencv([-0.266373, -0.038589, 0.001783, -0.000281, 0.238392])
+    assert m.name == "brown" and ld.model("brown", m.params) == m
+    assert ld.model("brown", m.params).to_opencv() == m.to_opencv()
+    d700 = ld.model("brown", [1.532e-4, -9.656e-8, 7.245e-11], direction="correction")
+    assert d700 == ld.Brown(k=[1.532e-4, -9.656e-8, 7.245e-11], direction="correction")
+    metashape = ld.Brown(k=[-0.1, 0.02, -0.003, 1e-4], p=[2e-4, -3e-4, 0.05, -0.01])
+    assert ld.model("brown", metashape.params, layout={"k": 4, "p": 4}) == metashape
+    with pytest.raises(ValueError, match=r"layout of 7 parameters is ambiguous; give layout="):
+        ld.model("brown", [0.0] * 7)
+    with pytest.raises(ValueError, match=r"takes 8 parameters, got 5"):
+        ld.model("brown", [0.0] * 5, layout={"k": 4, "p": 4})
+    with pytest.raises(ValueError, match=r"unknown groups \['q'\]"):
+        ld.model("brown", [0.0] * 5, layout={"k": 3, "q": 2})

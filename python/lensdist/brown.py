@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any, ClassVar
 
@@ -14,6 +14,48 @@ from ._model import Model, check_direction
 
 #: Lengths of an OpenCV distortion vector.
 OPENCV_LENGTHS = (4, 5, 8, 12, 14)
+
+#: The core's groups, in the order of ``Brown.params``.
+GROUPS = ("k", "d", "p", "s", "tilt")
+
+#: The layout ``ld.model("brown", params)`` reads from the count alone: OpenCV's vector
+#: lengths as the same groups in the core's order, and 1 to 3 values as a purely radial
+#: model (PhotoModeler's and Drap & Lefèvre's k1..k3). Any other layout needs ``layout=``.
+INFERRED_LAYOUTS: dict[int, dict[str, int]] = {
+    1: {"k": 1},
+    2: {"k": 2},
+    3: {"k": 3},
+    4: {"k": 2, "p": 2},
+    5: {"k": 3, "p": 2},
+    8: {"k": 3, "d": 3, "p": 2},
+    12: {"k": 3, "d": 3, "p": 2, "s": 4},
+    14: {"k": 3, "d": 3, "p": 2, "s": 4, "tilt": 2},
+}
+
+
+def full_layout(layout: Mapping[str, int]) -> dict[str, int]:
+    """``layout`` with every group present (absent ones 0); unknown groups are an error."""
+    unknown = sorted(set(layout) - set(GROUPS))
+    if unknown:
+        raise ValueError(f"brown layout: unknown groups {unknown}; the groups are {list(GROUPS)}")
+    out = {}
+    for g in GROUPS:
+        n = layout.get(g, 0)
+        if isinstance(n, bool) or not isinstance(n, int | np.integer) or n < 0:
+            raise ValueError(f"brown layout: {g} must be a count >= 0, got {n!r}")
+        out[g] = int(n)
+    return out
+
+
+def infer_layout(n: int) -> dict[str, int]:
+    """The layout of ``n`` Brown parameters in the core's order (see ``INFERRED_LAYOUTS``)."""
+    if n not in INFERRED_LAYOUTS:
+        raise ValueError(
+            f"brown: the layout of {n} parameters is ambiguous; give layout= "
+            "(e.g. layout={'k': 4, 'p': 4}); only 1, 2, 3 (k), 4 (k2 p2), 5 (k3 p2), "
+            "8 (k3 d3 p2), 12 (+ s4) and 14 (+ tilt) are inferred"
+        )
+    return full_layout(INFERRED_LAYOUTS[n])
 
 
 @dataclass(frozen=True)
@@ -42,6 +84,11 @@ class Brown(Model):
         check_direction(self.direction)
         self._validate()
 
+    @property
+    def name(self) -> str:
+        """The registry name, as ``RegistryModel.name``: ``ld.model(m.name, m.params) == m``."""
+        return self.registry_name
+
     def layout(self) -> dict[str, int]:
         return {
             "k": len(self.k),
@@ -57,9 +104,39 @@ class Brown(Model):
         return np.array([*self.k, *self.denominator, *self.p, *self.s, *self.tilt], np.float64)
 
     @classmethod
-    def from_opencv(cls, coeffs: Sequence[float], direction: str = "distortion") -> Brown:
-        """From OpenCV's ``(k1, k2, p1, p2[, k3[, k4, k5, k6[, s1, s2, s3, s4[, τx, τy]]]])``."""
-        c = as_coeffs(coeffs, "opencv coefficients")
+    def from_params(
+        cls,
+        params: Sequence[float],
+        layout: Mapping[str, int] | None = None,
+        direction: str = "distortion",
+    ) -> Brown:
+        """From the core's vector ``k…, d…, p…, s…, τx, τy`` (the order of ``params``);
+        ``layout`` gives the group sizes, inferred from the count when omitted."""
+        c = as_coeffs(params, "brown params")
+        counts = infer_layout(len(c)) if layout is None else full_layout(layout)
+        if sum(counts.values()) != len(c):
+            raise ValueError(
+                f"brown: layout {counts} takes {sum(counts.values())} parameters, got {len(c)}"
+            )
+        groups: dict[str, tuple[float, ...]] = {}
+        i = 0
+        for g in GROUPS:
+            groups[g], i = c[i : i + counts[g]], i + counts[g]
+        return cls(
+            k=groups["k"],
+            denominator=groups["d"],
+            p=groups["p"],
+            s=groups["s"],
+            tilt=groups["tilt"],
+            direction=direction,
+        )
+
+    @classmethod
+    def from_opencv(cls, coeffs: Any, direction: str = "distortion") -> Brown:
+        """From OpenCV's ``(k1, k2, p1, p2[, k3[, k4, k5, k6[, s1, s2, s3, s4[, τx, τy]]]])``,
+        flat or as the (N, 1) / (1, N) array ``cv2.calibrateCamera`` and
+        ``cv2.FileStorage`` return."""
+        c = as_coeffs(_opencv_vector(coeffs), "opencv coefficients")
         if len(c) not in OPENCV_LENGTHS:
             raise ValueError(
                 f"opencv coefficients: expected 4, 5, 8, 12 or 14 values, got {len(c)}"
@@ -90,3 +167,20 @@ class Brown(Model):
             if not any(full[n:]):
                 return tuple(full[:n])
         return tuple(full)
+
+
+def _opencv_vector(coeffs: Any) -> Any:
+    """OpenCV hands its distortion vector out as a column or a row: flatten those, and
+    only those, so a 2-D array of anything else is not silently read as one."""
+    try:
+        arr = np.asarray(coeffs, dtype=np.float64)
+    except (TypeError, ValueError):
+        return coeffs  # as_coeffs names the problem
+    if arr.ndim == 2:
+        if 1 not in arr.shape:
+            raise ValueError(
+                "opencv coefficients: expected a flat vector or an (N, 1) / (1, N) array, "
+                f"got shape {arr.shape}"
+            )
+        return arr.ravel()
+    return arr

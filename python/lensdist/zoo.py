@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
 from . import _core
@@ -34,24 +34,29 @@ def model(
     params: Sequence[float],
     direction: str | None = None,
     center: Sequence[float] | None = None,
-    layout: dict[str, int] | None = None,
+    layout: Mapping[str, int] | None = None,
 ) -> Model:
-    """The registered model ``name`` with parameter vector ``params`` (in the order of
-    docs/models.md), its default direction unless ``direction`` is given, and an optional
-    centre of distortion in the caller's coordinates.
+    """The registered model ``name`` with parameter vector ``params`` in the core's order
+    (docs/models.md), its default direction unless ``direction`` is given, and an optional
+    centre of distortion in the caller's coordinates: ``model(m.name, m.params,
+    m.direction, m.center, m.layout()) == m`` for every model.
 
-    The layout follows from the count for every model but ``brown``, whose ``params`` are
-    read as OpenCV's 4, 5, 8, 12 or 14 coefficients (``ld.Brown`` takes the general form).
+    The layout follows from the count unless ``layout`` is given. For ``brown`` the count
+    is read as a radial model (1 to 3 values) or as the groups of OpenCV's 4, 5, 8, 12 or
+    14 coefficients in the core's order (k…, d…, p…, s…, τx, τy); other counts need
+    ``layout``, and OpenCV's own order goes through ``ld.Brown.from_opencv``.
     """
     info = registry().get(name)
     if info is None:
         raise ValueError(f"unknown model {name!r}; the registered models are {list(registry())}")
     d = check_direction(direction or info.default_direction)
     values = as_coeffs(params, f"{name} params")
-    if name == "brown":
-        if center is not None:
-            raise ValueError("brown: give normalized coordinates; a centre is not supported here")
-        return Brown.from_opencv(values, direction=d)
-    counts = dict(layout) if layout is not None else _core.layout_for(name, len(values))
     c = None if center is None else tuple(as_coeffs(center, f"{name} center"))
+    if name == "brown":
+        b = Brown.from_params(values, layout, direction=d)
+        if c is None:
+            return b
+        # Brown's dataclass has no centre; a registry model carries it (as ld.fit does).
+        return RegistryModel("brown", b.layout(), values, d, c)  # type: ignore[arg-type]
+    counts = dict(layout) if layout is not None else _core.layout_for(name, len(values))
     return RegistryModel(name, counts, values, d, c)  # type: ignore[arg-type]
