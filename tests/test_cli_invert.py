@@ -7,6 +7,7 @@ import io
 import json
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -55,7 +56,7 @@ def test_d700_json():
     )
     doc = json.loads(res.stdout)
     series, fit = doc["methods"]["series"], doc["methods"]["fit (lsq)"]
-    np.testing.assert_array_equal(series["k"], ld.inverse_series(drap.D700_K, 9))
+    np.testing.assert_array_equal(series["b"], ld.inverse_series(drap.D700_K, 9))
     assert series["direction"] == "distortion" and doc["model"]["direction"] == "correction"
     assert fit["report"]["max_px"] <= 1e-4 < series["report"]["max_px"]
     assert doc["convergence_radius"] == pytest.approx(22.0366, abs=1e-4)
@@ -77,7 +78,7 @@ def test_pixels_and_focal_length_mean_normalized_units(capsys):
     inv, rep = ld.fit_inverse(ld.Brown(k=k), frame, 6, criterion="minimax")
     got = doc["methods"]["fit (minimax)"]
     assert doc["model"]["direction"] == "distortion" and got["direction"] == "correction"
-    np.testing.assert_allclose(got["k"], inv.k, rtol=1e-9)
+    np.testing.assert_allclose(got["b"], inv.k, rtol=1e-9)
     assert got["report"]["max_px"] == pytest.approx(rep.max_px, rel=1e-9)
 
 
@@ -131,3 +132,97 @@ def test_algorithm_1_needs_more_iterations_than_newton():
     _, info = m.distort(ideal, return_info=True)
     np.testing.assert_allclose(p, img, atol=1e-11)
     assert its[0] > its[1] > int(info.iterations.max())
+
+
+#: A one-term model on the D700's frame: quick to invert.
+D700_MM = ["--k", "1.532e-4", "--frame", "36", "24", "--pixel-size", "0.008459"]
+
+
+def test_inverse_coefficients_are_labelled_b(capsys):
+    assert main([*D700_ARGS, "--method", "series"]) == 0
+    rows = {
+        line.split()[0]: line.split()[1:] for line in capsys.readouterr().out.splitlines() if line
+    }
+    b = ld.inverse_series(drap.D700_K, 9)
+    assert [float(rows[f"b{i + 1}"][0]) for i in range(9)] == pytest.approx(b, rel=1e-11)
+    assert not any(name.startswith("k") and name[1:].isdigit() for name in rows)
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        # Without a pixel size the 0.2 px and 1 px thresholds would be applied to mm.
+        (["--k", "1.532e-4", "--frame", "36", "24"], "--units mm needs --pixel-size"),
+        (
+            [*D700_MM, "--center", "1e6", "1e6"],
+            "lies outside the 36 × 24 frame",
+        ),
+        (
+            [*D700_MM, "--plot", "/nonexistent-dir/p.png"],
+            "does not exist",
+        ),
+        (
+            [*D700_MM, "--plot", "p.xyz"],
+            "matplotlib writes",
+        ),
+    ],
+)
+def test_invert_refuses_in_one_line(capsys, args, message):
+    assert main(["invert", *args]) == 2
+    out, err = capsys.readouterr()
+    assert out == "" and err.startswith("lensdist invert: error: ") and err.count("\n") == 1
+    assert message in err
+
+
+def test_plot_is_written_atomically_to_exactly_the_name_given(tmp_path, monkeypatch):
+    import matplotlib.figure
+
+    out = tmp_path / "residuals"  # no extension: still PNG, still this name
+    assert main([*D700_ARGS, "--method", "series", "--plot", str(out)]) == 0
+    assert [p.name for p in tmp_path.iterdir()] == ["residuals"]
+    before = out.read_bytes()
+    assert before[:8] == b"\x89PNG\r\n\x1a\n"
+
+    def half_then_fail(self, fname, **kw):
+        fname.write(b"\x89PNG half a plot")
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(matplotlib.figure.Figure, "savefig", half_then_fail)
+    assert main([*D700_ARGS, "--method", "fit", "--plot", str(out)]) == 2
+    assert out.read_bytes() == before and [p.name for p in tmp_path.iterdir()] == ["residuals"]
+
+
+def test_study_output_is_atomic_and_checked_before_the_run(tmp_path, capsys, monkeypatch):
+    from lensdist import _atomic
+    from lensdist.studies import ma
+
+    out = tmp_path / "ma.csv"
+    out.write_text("previous table\n")
+    runs = []
+    monkeypatch.setattr(ma, "run", lambda: runs.append(1) or [])
+    assert main(["study", "ma", "-o", str(tmp_path / "missing" / "ma.csv")]) == 2
+    assert "does not exist" in capsys.readouterr().err and runs == []
+    monkeypatch.undo()
+
+    def full_disk(fd):
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(_atomic.os, "fsync", full_disk)
+    assert main(["study", "ma", "--format", "csv", "-o", str(out)]) == 2
+    assert capsys.readouterr().err.count("\n") == 1
+    assert out.read_text() == "previous table\n" and len(list(tmp_path.iterdir())) == 1
+
+
+def test_study_plot_goes_through_a_temporary_file(tmp_path, monkeypatch):
+    from lensdist.studies import mallon
+
+    seen = []
+    monkeypatch.setattr(mallon, "run", lambda noise=False: [])
+    monkeypatch.setattr(mallon, "to_markdown", lambda rows: "")
+    monkeypatch.setattr(
+        mallon, "plot", lambda rows, path: (seen.append(path), open(path, "w").write("png"))
+    )
+    out = tmp_path / "fig.png"
+    assert main(["study", "mallon", "--plot", str(out)]) == 0
+    assert seen[0] != str(out) and seen[0].endswith(".png") and Path(seen[0]).parent == tmp_path
+    assert out.read_text() == "png" and [p.name for p in tmp_path.iterdir()] == ["fig.png"]

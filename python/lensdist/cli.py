@@ -3,22 +3,31 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
+import math
+import os
 import re
 import sys
 from collections.abc import Sequence
-from typing import Any
+from typing import Any, NoReturn
 
 import numpy as np
 
 from . import __version__, cli_invert, cli_study
+from ._atomic import OutputError, check_output
 from ._model import DIRECTIONS
 from .brown import Brown
 from .camera import distort_pixels, undistort_pixels
-from .pointio import FORMATS, PointFileError, output_format, read_points, write_points
+from .pointio import FORMATS, output_format, read_points, write_points
 
 
 class CliError(Exception):
     pass
+
+
+#: Most threads a command accepts: more than any machine's cores; a count past it is a
+#: typo, and the core builds every thread asked for.
+MAX_THREADS = 1024
 
 
 class _Parser(argparse.ArgumentParser):
@@ -28,6 +37,33 @@ class _Parser(argparse.ArgumentParser):
         super().__init__(*args, **kwargs)
         self._negative_number_matcher = re.compile(r"^-(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?$")
 
+    def error(self, message: str) -> NoReturn:
+        # One line, like every other error of the command line (argparse adds the usage).
+        _say(f"{self.prog}: error: {message} (see {self.prog} --help)")
+        sys.exit(2)
+
+
+def _say(line: str) -> None:
+    """One line on stderr, if there is a stderr to write to."""
+    if sys.stderr is not None:
+        with contextlib.suppress(OSError, ValueError):
+            print(line.replace("\n", " "), file=sys.stderr, flush=True)
+
+
+def threads_arg(text: str) -> int:
+    """``--threads``: a whole number from 1 to ``MAX_THREADS``."""
+    try:
+        n = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"expected a whole number of threads from 1 to {MAX_THREADS}, got {text!r}"
+        ) from None
+    if not 1 <= n <= MAX_THREADS:
+        raise argparse.ArgumentTypeError(
+            f"expected a whole number of threads from 1 to {MAX_THREADS}, got {text}"
+        )
+    return n
+
 
 def _camera_matrix(values: Sequence[float] | None, flag: str) -> np.ndarray | None:
     if values is None:
@@ -35,10 +71,23 @@ def _camera_matrix(values: Sequence[float] | None, flag: str) -> np.ndarray | No
     v = list(values)
     if len(v) == 4:
         fx, fy, cx, cy = v
-        return np.array([[fx, 0.0, cx], [0.0, fy, cy], [0.0, 0.0, 1.0]])
-    if len(v) == 9:
-        return np.array(v, np.float64).reshape(3, 3)
-    raise CliError(f"{flag} takes 4 values (fx fy cx cy) or 9 (row-major 3×3), got {len(v)}")
+        K = np.array([[fx, 0.0, cx], [0.0, fy, cy], [0.0, 0.0, 1.0]])
+    elif len(v) == 9:
+        K = np.array(v, np.float64).reshape(3, 3)
+    else:
+        raise CliError(f"{flag} takes 4 values (fx fy cx cy) or 9 (row-major 3×3), got {len(v)}")
+    # Normalizing divides by fx, fy and fx·fy: a camera whose quotients overflow or vanish
+    # maps every point to inf or 0, so refuse it here with the values that do it.
+    fx, fy, s, cx, cy = (float(K[i, j]) for i, j in ((0, 0), (1, 1), (0, 1), (0, 2), (1, 2)))
+    ok = fx * fy != 0 and all(
+        math.isfinite(v) for v in (fx, fy, 1 / fx, 1 / fy, fx * fy, s / (fx * fy), cx / fx, cy / fy)
+    )
+    if not ok:
+        raise CliError(
+            f"{flag}: degenerate camera matrix (fx = {fx:g}, fy = {fy:g}, cx = {cx:g}, "
+            f"cy = {cy:g}): normalizing through it overflows"
+        )
+    return K
 
 
 def _model_from_args(a: argparse.Namespace) -> Brown:
@@ -108,7 +157,9 @@ def _add_points_args(p: argparse.ArgumentParser) -> None:
         metavar="V",
         help="camera matrix of the ideal pixels (default: --K)",
     )
-    p.add_argument("--threads", type=int, help="threads (default: all cores)")
+    p.add_argument(
+        "--threads", type=threads_arg, help=f"threads, 1 to {MAX_THREADS} (default: all cores)"
+    )
     p.add_argument(
         "--strict", action="store_true", help="exit with status 3 if any point has no result"
     )
@@ -143,18 +194,20 @@ def build_parser() -> argparse.ArgumentParser:
 
 def _run_points(a: argparse.Namespace, undistort: bool) -> int:
     model = _model_from_args(a)
-    pts = read_points(a.input)
     K = _camera_matrix(a.K, "--K")
     new_K = _camera_matrix(a.new_K, "--new-K")
     if new_K is not None and K is None:
         raise CliError("--new-K needs --K")
+    fmt = output_format(a.output, a.format)
+    if a.output and a.output != "-":
+        check_output(a.output)
+    pts = read_points(a.input)
     if K is None:
         fn = model.undistort if undistort else model.distort
         out, info = fn(pts, return_info=True, threads=a.threads)
     else:
         pfn = undistort_pixels if undistort else distort_pixels
         out, info = pfn(pts, K, model, new_K, return_info=True, threads=a.threads)
-    fmt = output_format(a.output, a.format)
     meta = {
         "command": a.command,
         "model": {
@@ -167,26 +220,64 @@ def _run_points(a: argparse.Namespace, undistort: bool) -> int:
         },
         "units": "pixels" if K is not None else "normalized",
     }
-    write_points(a.output, fmt, out, info, meta)
-    print(info.summary(), file=sys.stderr)
+    columns = ("u", "v") if K is not None else ("x", "y")
+    write_points(a.output, fmt, out, info, meta, columns)
+    _flush_stdout()
+    _say(info.summary())
     return 3 if (a.strict and info.n_failed) else 0
 
 
+def _flush_stdout() -> None:
+    # A closed pipe shows up on the flush: let it, here, where main catches it.
+    if sys.stdout is not None:
+        sys.stdout.flush()
+
+
+def _message(e: BaseException) -> str:
+    if isinstance(e, OSError) and not isinstance(e, OutputError) and e.strerror:
+        return f"{e.filename}: {e.strerror}" if e.filename else e.strerror
+    if isinstance(e, ArithmeticError):
+        return f"numerical overflow or division by zero ({e}); are the inputs in the units given?"
+    if isinstance(e, CliError | ValueError | OSError | ImportError | MemoryError):
+        return str(e) or type(e).__name__
+    # Anything else is a bug of ours; still one line, with a way to see where.
+    return f"internal error: {type(e).__name__}: {e} (LENSDIST_TRACEBACK=1 shows where)"
+
+
+def _run(a: argparse.Namespace) -> int:
+    if a.command in ("distort-points", "undistort-points"):
+        return _run_points(a, undistort=a.command == "undistort-points")
+    if a.command == "invert":
+        rc = cli_invert.run(a)
+    else:
+        rc = cli_study.run(a)
+    _flush_stdout()
+    return rc
+
+
 def main(argv: Sequence[str] | None = None) -> int:
-    parser = build_parser()
-    a = parser.parse_args(argv)
+    """Runs one command; every failure is one line on stderr and exit status 2 (3 for
+    ``--strict`` with failed points, 130 for an interrupt), never a traceback."""
+    command = "lensdist"
     try:
-        if a.command in ("distort-points", "undistort-points"):
-            return _run_points(a, undistort=a.command == "undistort-points")
-        if a.command == "invert":
-            return cli_invert.run(a)
-        if a.command == "study":
-            return cli_study.run(a)
-    except (CliError, PointFileError, ValueError) as e:
-        print(f"lensdist {a.command}: error: {e}", file=sys.stderr)
+        a = build_parser().parse_args(argv)
+        command = f"lensdist {a.command}"
+        return _run(a)
+    except BrokenPipeError:
+        # The reader went away (lensdist ... | head): stop quietly. Point stdout at devnull
+        # so the interpreter's final flush does not raise again (Python's signal docs).
+        with contextlib.suppress(Exception):
+            devnull = os.open(os.devnull, os.O_WRONLY)
+            os.dup2(devnull, sys.stdout.fileno())
+        return 1
+    except KeyboardInterrupt:
+        _say(f"{command}: interrupted")
+        return 130
+    except Exception as e:
+        if os.environ.get("LENSDIST_TRACEBACK"):
+            raise
+        _say(f"{command}: error: {_message(e)}")
         return 2
-    parser.error(f"unknown command {a.command}")
-    return 2
 
 
 if __name__ == "__main__":

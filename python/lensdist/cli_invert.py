@@ -12,6 +12,7 @@ from typing import Any
 from .brown import Brown
 from .frame import Frame
 from .inverse_fit import InverseReport, fit_inverse, inverse_report, series_inverse
+from .plots import check_plot, plot_inverse_residuals
 from .series import series_convergence_radius
 
 #: What the frame's units mean for the coefficients and which direction is the default:
@@ -53,9 +54,14 @@ def add_parser(sub: Any) -> None:
         metavar=("CX", "CY"),
         help="centre of distortion from the frame's top-left corner (default: the middle)",
     )
-    p.add_argument("--pixel-size", type=float, help="mm per pixel (with --units mm)")
+    p.add_argument(
+        "--pixel-size",
+        type=float,
+        help="mm per pixel; needed with --units mm, because the residuals and their shares "
+        "below 0.2 px and 1 px are in pixels",
+    )
     p.add_argument("--focal", type=float, help="focal length in pixels (with --units px)")
-    p.add_argument("--order", type=int, default=9, help="inverse coefficients (default 9)")
+    p.add_argument("--order", type=int, default=9, help="inverse coefficients b1..bN (default 9)")
     p.add_argument("--method", choices=METHODS, default="both", help="default both")
     p.add_argument(
         "--criterion",
@@ -74,9 +80,25 @@ def add_parser(sub: Any) -> None:
 
 def _frame(a: argparse.Namespace) -> tuple[Frame, str]:
     w, h = a.frame
+    if a.center is not None:
+        cx, cy = a.center
+        # A centre of distortion is where the optical axis meets the sensor; one outside
+        # the frame is a centre in other units or from another origin, and the frame's
+        # radii from it overflow the model's polynomials.
+        if not (0 <= cx <= w and 0 <= cy <= h):
+            raise InvertError(
+                f"--center ({cx:g}, {cy:g}) lies outside the {w:g} × {h:g} frame; give the "
+                "centre of distortion in the frame's units from its top-left corner"
+            )
     if a.units == "mm":
         if a.focal is not None:
             raise InvertError("--focal goes with --units px; with mm give --pixel-size")
+        if a.pixel_size is None:
+            # Without it the 0.2 px and 1 px thresholds would be applied to millimetres.
+            raise InvertError(
+                "--units mm needs --pixel-size MM (mm per pixel): the residuals are reported "
+                "in pixels"
+            )
         return Frame(w, h, center=a.center, pixel_size=a.pixel_size), "mm"
     if a.focal is None or not a.focal > 0:
         raise InvertError("--units px needs --focal F (the focal length in pixels, > 0)")
@@ -92,8 +114,6 @@ def _inverses(
 ) -> dict[str, tuple[Brown, InverseReport]]:
     out: dict[str, tuple[Brown, InverseReport]] = {}
     if a.method in ("series", "both"):
-        if model.p:
-            raise InvertError("the series inverts a radial model; drop --p or use --method fit")
         s = series_inverse(model, a.order)
         out["series"] = (s, inverse_report(model, s, frame))
     if a.method in ("fit", "both"):
@@ -108,6 +128,10 @@ def _finite(v: float) -> float | None:
 def run(a: argparse.Namespace) -> int:
     if isinstance(a.order, int) and a.order < 1:
         raise InvertError(f"--order must be at least 1, got {a.order}")
+    if a.p and a.method in ("series", "both"):
+        raise InvertError("the series inverts a radial model; drop --p or use --method fit")
+    if a.plot:
+        check_plot(a.plot)
     frame, unit = _frame(a)
     direction = a.direction or DEFAULT_DIRECTION[a.units]
     model = Brown(k=a.k, p=a.p or (), direction=direction)
@@ -117,7 +141,7 @@ def run(a: argparse.Namespace) -> int:
     warnings = list(first.warnings)
     if "series" in results and (w := results["series"][1].series_warning()):
         warnings.append(w)
-    px = "px" if frame.pixel_size is not None else unit
+    px = "px"
     if a.json:
         doc = {
             "model": {
@@ -139,7 +163,7 @@ def run(a: argparse.Namespace) -> int:
             "residual_units": px,
             "methods": {
                 name: {
-                    "k": list(inv.k),
+                    "b": list(inv.k),
                     "p": list(inv.p),
                     "direction": inv.direction,
                     "report": {
@@ -168,8 +192,6 @@ def run(a: argparse.Namespace) -> int:
         for w in warnings:
             print(f"warning: {w}", file=sys.stderr)
     if a.plot:
-        from .plots import plot_inverse_residuals
-
         plot_inverse_residuals(
             model, frame, {n: inv for n, (inv, _) in results.items()}, a.plot, px
         )
@@ -213,7 +235,7 @@ def _table(
     n_k = max(len(inv.k) for inv, _ in results.values())
     for i in range(n_k):
         row = [inv.k[i] if i < len(inv.k) else math.nan for inv, _ in results.values()]
-        lines.append(f"{'k' + str(i + 1):<14}" + "".join(f"{v:>{width}.12g}" for v in row))
+        lines.append(f"{'b' + str(i + 1):<14}" + "".join(f"{v:>{width}.12g}" for v in row))
     if any(inv.p for inv, _ in results.values()):
         for i in range(2):
             row = [inv.p[i] if inv.p else 0.0 for inv, _ in results.values()]
@@ -230,7 +252,7 @@ def _table(
             f"{label:<14}" + "".join(f"{fmt(rep):>{width}}" for _, rep in results.values())
         )
     lines.append(
-        f"({first.n_points} frame points; direction of the inverse: "
-        f"{next(iter(results.values()))[0].direction})"
+        f"({first.n_points} frame points; the inverse is r = r'(1 + b1 r'² + b2 r'⁴ + …), "
+        f"a {next(iter(results.values()))[0].direction} model)"
     )
     return "\n".join(lines)

@@ -4,7 +4,11 @@ from __future__ import annotations
 
 import argparse
 import sys
+from collections.abc import Callable
 from typing import Any
+
+from ._atomic import OutputError, atomic_path, atomic_write, check_output
+from .plots import check_plot
 
 
 def add_parser(sub: Any) -> None:
@@ -61,22 +65,36 @@ def add_parser(sub: Any) -> None:
 
 
 def _write(a: argparse.Namespace, text: str) -> None:
-    if a.output:
-        with open(a.output, "w", encoding="utf-8") as f:
+    if a.output and a.output != "-":
+        with atomic_write(a.output) as f:
             f.write(text)
+    elif sys.stdout is None:
+        raise OutputError("cannot write the table: standard output is closed")
     else:
         sys.stdout.write(text)
 
 
+def _plot(path: str, draw: Callable[[str], None]) -> None:
+    # The studies' plot functions take a file name: give them a temporary one beside the
+    # target, with its extension, and rename it into place once it is complete.
+    with atomic_path(path, default_suffix=".png") as tmp:
+        draw(tmp)
+    print(f"wrote {path}", file=sys.stderr)
+
+
 def run(a: argparse.Namespace) -> int:
+    # A study takes seconds to minutes: refuse an unwritable output before running it.
+    if a.output and a.output != "-":
+        check_output(a.output)
+    if getattr(a, "plot", None):
+        check_plot(a.plot)
     if a.study == "mallon":
         from .studies import mallon
 
         rows_m = mallon.run() + mallon.run(noise=True)
         _write(a, mallon.to_csv(rows_m) if a.format == "csv" else mallon.to_markdown(rows_m))
         if a.plot:
-            mallon.plot(rows_m, a.plot)
-            print(f"wrote {a.plot}", file=sys.stderr)
+            _plot(a.plot, lambda tmp: mallon.plot(rows_m, tmp))
         return 0
     if a.study == "ma":
         from .studies import ma
@@ -102,6 +120,5 @@ def run(a: argparse.Namespace) -> int:
     rows = drap.run(a.loops)
     _write(a, drap.to_csv(rows) if a.format == "csv" else drap.to_markdown(rows) + "\n")
     if a.plot:
-        drap.plot(a.plot)
-        print(f"wrote {a.plot}", file=sys.stderr)
+        _plot(a.plot, drap.plot)
     return 0

@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
+import os
 from typing import Any
 
 import numpy as np
 
+from ._atomic import atomic_write, check_output
 from .brown import Brown
 from .frame import Frame
 from .inverse_fit import inverse_report
@@ -14,6 +16,32 @@ from .inverse_fit import inverse_report
 MAP_GRID = (241, 161)
 #: Floor of the log scale, below any residual a double-precision round trip reports.
 LOG_FLOOR = 1e-12
+
+
+def check_plot(path: str) -> None:
+    """Fails now, before the work, if ``path`` cannot take a plot: no matplotlib, a format
+    matplotlib does not write, a missing directory."""
+    plt = _pyplot()
+    fmt = _format(path)
+    supported = plt.figure().canvas.get_supported_filetypes()
+    plt.close("all")
+    if fmt not in supported:
+        raise ValueError(
+            f"cannot plot to {path}: matplotlib writes {', '.join(sorted(supported))}, not {fmt}"
+        )
+    check_output(path)
+
+
+def _format(path: str) -> str:
+    """The plot format from the name, PNG when it has no extension."""
+    return os.path.splitext(path)[1].lstrip(".").lower() or "png"
+
+
+def save(fig: Any, path: str, **kwargs: Any) -> None:
+    """``fig.savefig`` into exactly ``path`` (matplotlib would append an extension to a
+    name without one), atomically."""
+    with atomic_write(path, "wb") as f:
+        fig.savefig(f, format=_format(path), **kwargs)
 
 
 def _pyplot() -> Any:
@@ -66,5 +94,7 @@ def plot_inverse_residuals(
         ax.set_title(f"{name}: log10 residual ({unit}), max {rep.max_px:.3g} (Fig. 5)")
         fig.colorbar(im, ax=ax, shrink=0.8)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    try:
+        save(fig, path, dpi=110)
+    finally:
+        plt.close(fig)
