@@ -226,3 +226,12 @@ def test_study_plot_goes_through_a_temporary_file(tmp_path, monkeypatch):
     assert main(["study", "mallon", "--plot", str(out)]) == 0
     assert seen[0] != str(out) and seen[0].endswith(".png") and Path(seen[0]).parent == tmp_path
     assert out.read_text() == "png" and [p.name for p in tmp_path.iterdir()] == ["fig.png"]
+
+
+def test_invert_into_a_closed_stdout_is_one_line():
+    args = " ".join(["invert", *D700_MM])
+    r = subprocess.run(
+        f"{sys.executable} -m lensdist {args} >&-", shell=True, capture_output=True, text=True
+    )
+    assert r.returncode == 2 and "Traceback" not in r.stderr
+    assert r.stderr == "lensdist invert: error: cannot write the table: standard output is closed\n"

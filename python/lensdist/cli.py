@@ -137,10 +137,16 @@ def _add_model_args(p: argparse.ArgumentParser) -> None:
 def _add_points_args(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "input",
-        help="points: CSV (columns x,y or u,v, header optional), .npy of shape (N, 2), "
-        "or - for CSV on stdin",
+        help="points: text separated by commas, tabs or spaces (columns x,y or u,v; a first row "
+        "is a header only if it has no number), .npy of shape (N, 2) with real numbers, or - "
+        "for text on stdin",
     )
-    p.add_argument("-o", "--output", help="output file (.csv, .npy, .json); stdout CSV if omitted")
+    p.add_argument(
+        "-o",
+        "--output",
+        help="output file (.csv, .npy, .json), written atomically and exactly as named; "
+        "stdout CSV if omitted (columns u,v for pixels, x,y otherwise)",
+    )
     p.add_argument("--format", choices=FORMATS, help="output format (default: from the extension)")
     p.add_argument(
         "--K",
@@ -170,6 +176,8 @@ def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(
         prog="lensdist",
         description="Camera lens distortion: exact, flagged, fast.",
+        epilog="Exit status: 0 done; 2 an error (one line on stderr); 3 --strict with points "
+        "that have no result; 130 interrupted; 1 the reader closed the pipe.",
     )
     parser.add_argument("--version", action="version", version=f"lensdist {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
@@ -248,6 +256,8 @@ def _run(a: argparse.Namespace) -> int:
     if a.command in ("distort-points", "undistort-points"):
         return _run_points(a, undistort=a.command == "undistort-points")
     if a.command == "invert":
+        if sys.stdout is None:  # print() would drop the table without a word
+            raise OutputError("cannot write the table: standard output is closed")
         rc = cli_invert.run(a)
     else:
         rc = cli_study.run(a)
