@@ -9,7 +9,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 import lensdist as ld
-from lensdist import _core
+from lensdist import Status, _core
 from lensdist._model import RegistryModel
 
 #: Round trips are exact to this in normalized units (the issue's bound), scaled by the
@@ -104,7 +104,12 @@ def test_points_past_the_fold_are_flagged(name, label, model, radius):
     t = np.linspace(0, 2 * np.pi, 97)
     rr = R * np.linspace(1.01, 2.0, 97)
     x = np.column_stack([rr * np.cos(t), rr * np.sin(t)])
-    y = model.direct(x)
+    y, dinfo = model.direct(x, return_info=True)
+    # Past where the model ends (FOV's pole) the direct map itself has no value, and says so.
+    ends = np.hypot(*x.T) > model._core_model().domain_end()
+    assert np.array_equal(np.isnan(y).any(axis=1), ends)
+    assert np.all(dinfo.status[ends] == Status.OUTSIDE_DOMAIN)
+    y, x = y[~ends], x[~ends]
     back, info = model.inverse(y, return_info=True)
     ok = info.converged
     # Either the preimage inside the domain, or NaN with a flag — never the folded point.

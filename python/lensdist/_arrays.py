@@ -70,10 +70,17 @@ def as_camera_matrix(K: Any, what: str = "K") -> NDArray[np.float64]:
     return k
 
 
+#: The most threads a call may ask for (the core's cap): far past any machine's cores, far
+#: short of the thousands of threads an OS refuses to start.
+MAX_THREADS = 1024
+
+
 def resolve_threads(threads: int | None) -> int:
     """0 asks the core for all cores."""
     if threads is None:
         return 0
     if isinstance(threads, bool) or not isinstance(threads, int | np.integer) or threads < 1:
         raise ValueError(f"threads: expected a positive integer or None, got {threads!r}")
+    if threads > MAX_THREADS:
+        raise ValueError(f"threads: at most {MAX_THREADS} are supported, got {threads}")
     return int(threads)

@@ -13,7 +13,7 @@ from numpy.typing import NDArray
 
 from . import _core
 from ._arrays import Points, as_coeffs, as_points, resolve_threads
-from .info import PointInfo, Status
+from .info import PointInfo
 
 DIRECTIONS = ("distortion", "correction")
 Affine = tuple[float, float, float, float, float, float]
@@ -75,11 +75,24 @@ class Model:
         return (self.registry_name, self.direction, self.layout(), [float(v) for v in self.params])
 
     def _validate(self) -> None:
-        # The core checks the layout; its message names the group at fault.
+        # The core checks the layout; its message names the group at fault. The built
+        # model is kept: every later call reuses it instead of rebuilding it.
         try:
-            object.__setattr__(self, "_param_specs", tuple(_core.describe(*self._spec())))
-        except ValueError as e:
+            kernel = _core.CoreModel(*self._spec())
+        except (ValueError, OverflowError) as e:
             raise ValueError(f"{type(self).__name__}: {e}") from None
+        object.__setattr__(self, "_kernel", kernel)
+        object.__setattr__(self, "_param_specs", tuple(kernel.param_specs()))
+
+    def _core_model(self) -> Any:
+        kernel = self.__dict__.get("_kernel")
+        if kernel is None:  # unpickled: the built model does not travel
+            kernel = _core.CoreModel(*self._spec())
+            object.__setattr__(self, "_kernel", kernel)
+        return kernel
+
+    def __getstate__(self) -> dict[str, Any]:
+        return {k: v for k, v in self.__dict__.items() if k != "_kernel"}
 
     @property
     def param_names(self) -> tuple[str, ...]:
@@ -101,7 +114,7 @@ class Model:
         """Radius of the largest centred disk on which the model's own formula is
         invertible (its Jacobian determinant stays positive), in the model's units; past it
         lies the fold. ``inf`` when it never folds."""
-        return float(_core.invertible_radius(*self._spec()))
+        return float(self._core_model().invertible_radius())
 
     # --- maps -----------------------------------------------------------------------------
 
@@ -172,7 +185,7 @@ class Model:
         flat, shape = as_points(xy)
         if self.center is not None:
             flat = flat - np.asarray(self.center)
-        out = _core.jacobian(*self._spec(), flat, wrt, resolve_threads(threads))
+        out = self._core_model().jacobian(flat, wrt, resolve_threads(threads))
         cols = 2 if wrt == "point" else len(self.params)
         return np.asarray(out).reshape((*shape[:-1], 2, cols))
 
@@ -194,32 +207,22 @@ class Model:
             cx, cy = self.center
             pre = compose(shift(-cx, -cy), pre)
             post = compose(post, shift(cx, cy))
-        lead = shape[:-1]
+        kernel = self._core_model()
         if inverse:
-            out, status, iterations, residual = _core.inverse(
-                *self._spec(),
-                flat,
-                nthreads,
-                self.invertible_radius,
-                max_iterations,
-                pre,
-                post,
-                return_info,
+            out, flags = kernel.inverse(
+                flat, nthreads, max_iterations, pre=pre, post=post, with_info=return_info
             )
         else:
-            out = _core.direct(*self._spec(), flat, nthreads, pre, post)
-        result = np.asarray(out).reshape(shape)
+            out, flags = kernel.direct(flat, nthreads, pre=pre, post=post, with_info=return_info)
+        result = out.reshape(shape)
         if not return_info:
             return result
-        if not inverse:
-            finite = np.isfinite(flat).all(axis=1)
-            status = np.where(finite, Status.CONVERGED, Status.NON_FINITE).astype(np.uint8)
-            iterations = np.zeros(len(flat), np.uint32)
-            residual = np.where(finite, 0.0, np.nan)
+        lead = shape[:-1]
+        status, iterations, residual = flags
         info = PointInfo(
-            status=np.asarray(status).reshape(lead),
-            iterations=np.asarray(iterations).reshape(lead),
-            residual=np.asarray(residual).reshape(lead),
+            status=status.reshape(lead),
+            iterations=iterations.reshape(lead),
+            residual=residual.reshape(lead),
         )
         return result, info
 

@@ -151,6 +151,7 @@ def inverse_series_symbolic(order: int, n_coeffs: int = 4) -> SymbolicSeries:
     """
     n_max = _order(order)
     m = _order(n_coeffs, "n_coeffs")
+    _check_symbolic_size(n_max, m)
     out = []
     for n in range(1, n_max + 1):
         terms: dict[tuple[int, ...], int] = {}
@@ -164,6 +165,30 @@ def inverse_series_symbolic(order: int, n_coeffs: int = 4) -> SymbolicSeries:
             terms[tuple(e) + (0,) * (m - len(e))] = -c if j % 2 else c
         out.append(IntPolynomial(terms, m))
     return SymbolicSeries(tuple(out), m)
+
+
+#: The largest symbolic request: b_n's integers have O(n log n) digits, so past this
+#: order even one coefficient takes seconds.
+MAX_SYMBOLIC_ORDER = 1000
+#: Terms of b1..b_order together (order 100 with k1..k4 has 214,775, about 2 s here).
+MAX_SYMBOLIC_TERMS = 500_000
+
+
+def _check_symbolic_size(order: int, m: int) -> None:
+    """Refuses requests that would run for minutes or exhaust memory, before any work."""
+    if order > MAX_SYMBOLIC_ORDER:
+        raise ValueError(f"order: at most {MAX_SYMBOLIC_ORDER} is supported, got {order}")
+    # Terms of b_n = partitions of n into parts ≤ m, counted by the coin-change recurrence.
+    ways = [1] + [0] * order
+    for part in range(1, min(m, order) + 1):
+        for n in range(part, order + 1):
+            ways[n] += ways[n - part]
+    total = sum(ways[1:])
+    if total > MAX_SYMBOLIC_TERMS:
+        raise ValueError(
+            f"inverse_series_symbolic({order}, n_coeffs={m}) has {total} terms; at most "
+            f"{MAX_SYMBOLIC_TERMS} are supported (fewer coefficients or a lower order)"
+        )
 
 
 # --------------------------------------------------------------------- convergence

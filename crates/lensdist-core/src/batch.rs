@@ -1,40 +1,64 @@
 //! Batch kernels over flat `[x0, y0, x1, y1, …]` buffers, split across a rayon pool.
 
-use crate::invert::{invert_block, invert_point, InverseOptions, PointInfo};
+use crate::invert::{invert_block, InverseOptions, PointInfo};
 use crate::model::{lift, param_jacobian, Model, BLOCK, WIDE_BLOCK};
+use crate::scalar::Lanes;
 use rayon::prelude::*;
-use std::collections::HashMap;
 use std::sync::{Arc, Mutex, OnceLock};
 
 /// Points per parallel task: large enough to amortize scheduling (~µs), small enough to
 /// balance points of unequal cost (Newton near the fold iterates longer).
 const CHUNK_POINTS: usize = 8192;
 
-/// Runs `f` on `threads` threads (0 = all cores). Pools are built once per size and kept,
-/// since building one costs more than undistorting thousands of points.
+/// The most threads a call may ask for: far past any machine's cores, well short of what
+/// an OS lets one process start. The bindings refuse more; the core caps at it.
+pub const MAX_THREADS: usize = 1024;
+/// Thread pools kept alive at once. Building one costs more than undistorting thousands of
+/// points, so pools are reused; past this many distinct sizes the least recently used is
+/// dropped (its threads end), so no sequence of `threads=` values accumulates threads.
+const MAX_POOLS: usize = 4;
+
+/// A pool and its thread count.
+type SizedPool = (usize, Arc<rayon::ThreadPool>);
+
+/// Runs `f` on `threads` threads (0 = all cores, capped at [`MAX_THREADS`]).
 pub fn with_threads<R: Send>(threads: usize, f: impl FnOnce() -> R + Send) -> R {
     if threads == 1 {
         return f();
     }
-    static POOLS: OnceLock<Mutex<HashMap<usize, Arc<rayon::ThreadPool>>>> = OnceLock::new();
+    let threads = threads.min(MAX_THREADS);
+    // Most recently used last.
+    static POOLS: OnceLock<Mutex<Vec<SizedPool>>> = OnceLock::new();
     let pool = {
         let mut pools = POOLS
             .get_or_init(Default::default)
             .lock()
             .unwrap_or_else(|e| e.into_inner());
-        pools
-            .entry(threads)
-            .or_insert_with(|| {
-                Arc::new(
-                    rayon::ThreadPoolBuilder::new()
-                        .num_threads(threads)
-                        .build()
-                        .expect("a rayon thread pool (the OS refused to start threads)"),
-                )
-            })
-            .clone()
+        let pool = match pools.iter().position(|(n, _)| *n == threads) {
+            Some(i) => pools.remove(i).1,
+            None => match rayon::ThreadPoolBuilder::new().num_threads(threads).build() {
+                Ok(p) => Arc::new(p),
+                // The OS refused threads: run on the caller's thread rather than fail.
+                Err(_) => {
+                    drop(pools);
+                    return f();
+                }
+            },
+        };
+        pools.push((threads, pool.clone()));
+        if pools.len() > MAX_POOLS {
+            pools.remove(0);
+        }
+        pool
     };
     pool.install(f)
+}
+
+/// Whether a batch of `n` points is worth handing to a thread pool: one chunk runs on the
+/// caller's thread, which saves the pool's wake-up (~µs) on small calls.
+#[inline]
+fn parallel(threads: usize, n: usize) -> bool {
+    threads != 1 && n > CHUNK_POINTS
 }
 
 fn check_len(pts: &[f64], out: &[f64], per_point: usize) -> usize {
@@ -84,17 +108,12 @@ pub fn direct<M: Model>(m: &M, pts: &[f64], out: &mut [f64], threads: usize) {
     direct_in(m, pts, out, &Frame::default(), threads)
 }
 
-/// The direct map of every point, between the coordinate changes of `frame`.
+/// The direct map of every point, between the coordinate changes of `frame`; NaN past
+/// [`Model::domain_end`].
 pub fn direct_in<M: Model>(m: &M, pts: &[f64], out: &mut [f64], frame: &Frame, threads: usize) {
-    check_len(pts, out, 2);
-    let run = |src: &[f64], dst: &mut [f64]| {
-        for (p, o) in src.chunks_exact(2).zip(dst.chunks_exact_mut(2)) {
-            let v = frame.post.apply(m.apply(frame.pre.apply([p[0], p[1]])));
-            o[0] = v[0];
-            o[1] = v[1];
-        }
-    };
-    if threads == 1 {
+    let n = check_len(pts, out, 2);
+    let run = |src: &[f64], dst: &mut [f64]| direct_dispatch(m, src, dst, frame);
+    if !parallel(threads, n) {
         return run(pts, out);
     }
     with_threads(threads, || {
@@ -102,6 +121,85 @@ pub fn direct_in<M: Model>(m: &M, pts: &[f64], out: &mut [f64], frame: &Frame, t
             .zip(out.par_chunks_mut(2 * CHUNK_POINTS))
             .for_each(|(s, d)| run(s, d))
     })
+}
+
+/// An overflow or a pole gives no point, like a NaN: one marker for "none".
+#[inline(always)]
+fn none_if_infinite(v: [f64; 2]) -> [f64; 2] {
+    if v[0].is_finite() && v[1].is_finite() {
+        v
+    } else {
+        [f64::NAN; 2]
+    }
+}
+
+/// Points per block of the lane-wise direct map.
+const DIRECT_LANES: usize = 8;
+
+fn direct_dispatch<M: Model>(m: &M, src: &[f64], dst: &mut [f64], frame: &Frame) {
+    match simd() {
+        // SAFETY: `simd` returns a level only where the CPU has its features.
+        #[cfg(target_arch = "x86_64")]
+        Simd::Avx512 | Simd::Avx2 => unsafe { direct_serial_avx2(m, src, dst, frame) },
+        _ => direct_serial(m, src, dst, frame),
+    }
+}
+
+// AVX2 for both wide levels: the direct map is bound by memory at 8 lanes already.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn direct_serial_avx2<M: Model>(m: &M, src: &[f64], dst: &mut [f64], frame: &Frame) {
+    direct_serial(m, src, dst, frame)
+}
+
+/// One thread's share of [`direct_in`]. Models whose formula is branch-free
+/// ([`Model::LANE_MAP`]) run it on blocks of [`DIRECT_LANES`] points, the remainder padded
+/// into a block, so every point takes the same arithmetic wherever it stands.
+#[inline(always)]
+fn direct_serial<M: Model>(m: &M, src: &[f64], dst: &mut [f64], frame: &Frame) {
+    let end = m.domain_end();
+    let end2 = end * end;
+    if !M::LANE_MAP {
+        for (p, o) in src.chunks_exact(2).zip(dst.chunks_exact_mut(2)) {
+            let x = frame.pre.apply([p[0], p[1]]);
+            let v = if x[0] * x[0] + x[1] * x[1] > end2 {
+                [f64::NAN; 2]
+            } else {
+                none_if_infinite(frame.post.apply(m.apply(x)))
+            };
+            o[0] = v[0];
+            o[1] = v[1];
+        }
+        return;
+    }
+    const W: usize = DIRECT_LANES;
+    let lp: Vec<Lanes<W>> = m.params().iter().map(|&v| Lanes([v; W])).collect();
+    let block = |s: &[f64], d: &mut [f64]| {
+        let (mut x, mut y) = (Lanes([0.0; W]), Lanes([0.0; W]));
+        let npts = s.len() / 2;
+        for l in 0..W {
+            // Padding repeats the last point, so it is a valid input to the formula.
+            let i = l.min(npts - 1);
+            let q = frame.pre.apply([s[2 * i], s[2 * i + 1]]);
+            x.0[l] = q[0];
+            y.0[l] = q[1];
+        }
+        let [fx, fy] = m.map(&lp, [x, y]);
+        for l in 0..npts {
+            let v = if x.0[l] * x.0[l] + y.0[l] * y.0[l] > end2 {
+                [f64::NAN; 2]
+            } else {
+                none_if_infinite(frame.post.apply([fx.0[l], fy.0[l]]))
+            };
+            d[2 * l] = v[0];
+            d[2 * l + 1] = v[1];
+        }
+    };
+    let mut s_chunks = src.chunks(2 * W);
+    let mut d_chunks = dst.chunks_mut(2 * W);
+    while let (Some(s), Some(d)) = (s_chunks.next(), d_chunks.next()) {
+        block(s, d);
+    }
 }
 
 /// The inverse of the direct map of every point, with its verdict in `info`.
@@ -129,7 +227,7 @@ pub fn inverse_in<M: Model>(
     let n = check_len(pts, out, 2);
     assert_eq!(info.len(), n, "info buffer holds {} entries, expected {n}", info.len());
     let run = |src: &[f64], dst: &mut [f64], inf: &mut [PointInfo]| inverse_dispatch(m, src, dst, inf, opts, frame);
-    if threads == 1 {
+    if !parallel(threads, n) {
         return run(pts, out, info);
     }
     with_threads(threads, || {
@@ -285,16 +383,22 @@ fn inverse_serial<M: Model, const B: usize>(
             d[2 * l + 1] = o[1];
         }
     }
-    for ((p, o), i) in src_r
-        .chunks_exact(2)
-        .zip(dst_r.chunks_exact_mut(2))
-        .zip(inf_r.iter_mut())
-    {
-        let (x, pi) = invert_point(m, &dp, frame.pre.apply([p[0], p[1]]), opts);
-        let x = frame.post.apply(x);
-        o[0] = x[0];
-        o[1] = x[1];
-        *i = pi;
+    // The remainder goes through the same block kernel, padded with copies of its last
+    // point, so a point's result does not depend on where it stands in the batch.
+    let rest = src_r.len() / 2;
+    if rest > 0 {
+        let mut pad_info = [PointInfo::default(); B];
+        for l in 0..B {
+            let i = l.min(rest - 1);
+            q[l] = frame.pre.apply([src_r[2 * i], src_r[2 * i + 1]]);
+        }
+        invert_block(m, &dp, &q, opts, &mut x, &mut pad_info);
+        for l in 0..rest {
+            let o = frame.post.apply(x[l]);
+            dst_r[2 * l] = o[0];
+            dst_r[2 * l + 1] = o[1];
+            inf_r[l] = pad_info[l];
+        }
     }
 }
 
@@ -308,6 +412,9 @@ pub fn jacobian_point<M: Model>(m: &M, pts: &[f64], out: &mut [f64], threads: us
             o.copy_from_slice(&[j[0][0], j[0][1], j[1][0], j[1][1]]);
         }
     };
+    if !parallel(threads, pts.len() / 2) {
+        return run(pts, out);
+    }
     with_threads(threads, || {
         pts.par_chunks(2 * CHUNK_POINTS)
             .zip(out.par_chunks_mut(4 * CHUNK_POINTS))

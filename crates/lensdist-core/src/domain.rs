@@ -10,9 +10,13 @@
 use crate::model::{lift, Model};
 use crate::scalar::Dual;
 
-/// Samples along a ray; the grid is cubic in the index, dense near the centre and
-/// 0.07 % apart near the scan limit, before bisection refines the crossing.
-const RAY_SAMPLES: usize = 4096;
+/// Samples along a ray, geometric from [`SCAN_FLOOR`] × the scan limit up to the limit:
+/// 0.6 % apart at every radius (so the grid is the same in any unit), before bisection
+/// refines the crossing.
+const RAY_SAMPLES: usize = 4608;
+/// The scan starts this far inside its limit: a fold 12 decades inside the radius where the
+/// model's terms could first fold it would need a scan limit wrong by that much.
+const SCAN_FLOOR: f64 = 1e-12;
 /// Directions scanned for a model without rotational symmetry (every 5°).
 const RAY_DIRECTIONS: usize = 72;
 /// Bisection steps: 60 halvings take any bracket below one ulp of the radius.
@@ -54,14 +58,28 @@ fn first_fold<M: Model>(m: &M, dp: &[Dual<2>], theta: f64, grid: impl Iterator<I
     f64::INFINITY
 }
 
-fn cubic_grid(limit: f64, n: usize) -> impl Iterator<Item = f64> {
-    (1..=n).map(move |i| limit * (i as f64 / n as f64).powi(3))
+fn geometric_grid(limit: f64, n: usize) -> impl Iterator<Item = f64> {
+    let ratio = SCAN_FLOOR.powf(-1.0 / (n - 1) as f64);
+    let start = limit * SCAN_FLOOR;
+    (0..n).map(move |i| {
+        if i + 1 == n {
+            limit
+        } else {
+            start * ratio.powi(i as i32)
+        }
+    })
 }
 
-/// The radius of the invertible disk of `m`'s direct map, in the model's units; `inf` when
-/// the map does not fold within its scan limit, 0 when it is already singular at the centre.
+/// The radius of the invertible disk of `m`'s direct map, in the model's units: the first
+/// fold, or where the model ends ([`Model::domain_end`]) if that comes first; `inf` when
+/// the map neither folds within its scan limit nor ends, 0 when it is already singular at
+/// the centre.
 pub fn invertible_radius<M: Model>(m: &M) -> f64 {
-    let limit = m.domain_scan_limit();
+    let end = m.domain_end();
+    fold_radius(m, m.domain_scan_limit().min(end)).min(end)
+}
+
+fn fold_radius<M: Model>(m: &M, limit: f64) -> f64 {
     if !limit.is_finite() {
         return f64::INFINITY;
     }
@@ -69,7 +87,7 @@ pub fn invertible_radius<M: Model>(m: &M) -> f64 {
     if det_at(m, &dp, 0.0, 0.0) <= 0.0 {
         return 0.0;
     }
-    let scan = |theta: f64| first_fold(m, &dp, theta, cubic_grid(limit, RAY_SAMPLES));
+    let scan = |theta: f64| first_fold(m, &dp, theta, geometric_grid(limit, RAY_SAMPLES));
     if m.radially_symmetric() {
         return scan(0.0);
     }

@@ -1,7 +1,7 @@
 //! Exact inversion of a direct map: a closed form where the model has one, otherwise a
 //! trust-region Newton iteration confined to the invertible domain, with a verdict per point.
 
-use crate::model::{Model, NewtonLanes};
+use crate::model::Model;
 use crate::scalar::{Dual, Lanes, Real};
 
 /// What happened to one point.
@@ -44,14 +44,19 @@ impl Default for InverseOptions {
     }
 }
 
-/// Newton stops once |f(x) − q| ≤ RESIDUAL_TOL·(1 + |q|); one more Newton step (quadratic
+/// Newton stops once |f(x) − q| ≤ RESIDUAL_TOL·(|q| + |x|); one more Newton step (quadratic
 /// convergence) then takes the point error from ~1e-14 to round-off.
+///
+/// The tolerance is relative to the size of the point and its preimage, not to 1: the same
+/// lens in mm, pixels or kilopixels then gets the same verdicts (an absolute floor would
+/// accept anything at 1e-10 units and nothing at 1e10). |q| + |x| is zero only at a fixed
+/// point at the origin, where the residual is exactly zero too.
 const RESIDUAL_TOL: f64 = 1e-14;
 /// When no step can lower the residual any further, the iteration has reached the
 /// round-off floor of evaluating f; a residual up to this (relative) is still a solution
 /// (terms of size ~100 cancelling near a frame corner leave ~1e-13 of noise).
 const STALL_ACCEPT_TOL: f64 = 1e-11;
-/// A step shorter than this (relative to 1 + |x|) changes nothing in f64.
+/// A step shorter than this (relative to |q| + |x|) changes nothing in f64.
 const STEP_TOL: f64 = 4.0 * f64::EPSILON;
 /// Iterates are kept this far inside the domain boundary, where the Jacobian is singular.
 const BOUNDARY_MARGIN: f64 = 1e-12;
@@ -85,25 +90,29 @@ pub fn invert_point<M: Model>(m: &M, dp: &[Dual<2>], q: [f64; 2], opts: &Inverse
             x
         }
     };
-    let scale = 1.0 + norm(q);
+    let qn = norm(q);
     if let Some(x) = m.closed_form_inverse(q) {
         let f = m.apply(x);
         let residual = norm([f[0] - q[0], f[1] - q[1]]);
-        let ok = residual <= STALL_ACCEPT_TOL * scale && norm(x) <= opts.domain_radius;
-        let status = if ok { Status::Converged } else { Status::OutsideDomain };
-        let info = PointInfo {
-            status,
-            iterations: 0,
-            residual,
-        };
-        return (if ok { x } else { NAN2 }, info);
+        if residual <= STALL_ACCEPT_TOL * (qn + norm(x)) && norm(x) <= opts.domain_radius {
+            let info = PointInfo {
+                status: Status::Converged,
+                iterations: 0,
+                residual,
+            };
+            return (x, info);
+        }
+        // The closed form picked no admissible root (its root selection can miss one that
+        // exists, e.g. for perturbed parameters near a branch): Newton decides.
     }
 
     let mut x = clip(m.inverse_start(q));
     let (f0, mut j) = m.map_with_jacobian(dp, x);
     let mut r = [f0[0] - q[0], f0[1] - q[1]];
     let mut rn = norm(r);
-    let mut delta = scale;
+    // The first trust radius, in the units of the problem: the target, the start or the
+    // residual, whichever is largest (all zero only when the start is already exact).
+    let mut delta = qn.max(norm(x)).max(rn);
     let mut iterations = 0;
     let mut status = Status::NotConverged;
     while rn.is_finite() {
@@ -116,6 +125,7 @@ pub fn invert_point<M: Model>(m: &M, dp: &[Dual<2>], q: [f64; 2], opts: &Inverse
             // Singular Jacobian: fall back to steepest descent on |r|².
             dx = [-(j[0][0] * r[0] + j[1][0] * r[1]), -(j[0][1] * r[0] + j[1][1] * r[1])];
         }
+        let scale = qn + norm(x);
         if rn <= RESIDUAL_TOL * scale {
             let polished = clip([x[0] + dx[0], x[1] + dx[1]]);
             if polished[0].is_finite() && polished[1].is_finite() {
@@ -145,8 +155,8 @@ pub fn invert_point<M: Model>(m: &M, dp: &[Dual<2>], q: [f64; 2], opts: &Inverse
             delta = delta.max(2.0 * taken);
         } else {
             delta = 0.25 * taken;
-            if delta <= STEP_TOL * (1.0 + norm(x)) {
-                if rn <= STALL_ACCEPT_TOL * scale {
+            if delta <= STEP_TOL * (qn + norm(x)) || delta == 0.0 {
+                if rn <= STALL_ACCEPT_TOL * (qn + norm(x)) {
                     status = Status::Converged;
                 }
                 break;
@@ -188,6 +198,10 @@ const CHEAP_CHECK_FROM: u32 = 2;
 /// the model provides `map_with_jacobian_lanes`), then hands every lane that did not meet
 /// [`invert_point`]'s tolerance and domain tests to `invert_point` — so each result and
 /// verdict obeys `invert_point`'s rules; the easy points are just faster.
+///
+/// Every decision is taken per lane: a lane stops at the first check it passes and keeps
+/// that iterate, whatever its neighbours do, so a point gets the same bits in any block
+/// (and the batch pads its remainder into a block rather than taking another path).
 #[inline(always)]
 pub fn invert_block<M: Model, const B: usize>(
     m: &M,
@@ -211,19 +225,34 @@ pub fn invert_block<M: Model, const B: usize>(
         qx.0[l] = q[l][0];
         qy.0[l] = q[l][1];
     }
+    let q2 = qx * qx + qy * qy;
+    // (|q| + |x|)² ≥ |q|² + |x|²: a slightly stricter test than `invert_point`'s, with no sqrt.
+    let tol2 = |x: Lanes<B>, y: Lanes<B>| (q2 + x * x + y * y) * (RESIDUAL_TOL * RESIDUAL_TOL);
     let (mut x, mut y) = m.inverse_start_lanes(qx, qy);
-    // (1 + |q|)² ≥ 1 + |q|²: a slightly stricter test than `invert_point`'s, with no sqrt.
-    let tol2 = (qx * qx + qy * qy + 1.0) * (RESIDUAL_TOL * RESIDUAL_TOL);
+    // Per lane: the accepted iterate, |f − q|² there, the sign of det J, the steps taken.
+    let mut done = [false; B];
+    let (mut ax, mut ay) = (x, y);
+    let mut aerr = Lanes([f64::NAN; B]);
+    let mut adet = Lanes([f64::NAN; B]);
+    let mut asteps = [0u32; B];
     let mut steps = 0;
-    let mut n;
     loop {
-        n = m.newton_lanes(dp, x, y, qx, qy);
-        if steps == BLOCK_STEPS {
-            break;
+        let n = m.newton_lanes(dp, x, y, qx, qy);
+        if steps > 0 {
+            // (|f − q|² = err2 / weight, compared without the division.)
+            let t = tol2(x, y);
+            for l in 0..B {
+                if !done[l] && n.err2.0[l] <= t.0[l] * n.weight.0[l] {
+                    done[l] = true;
+                    ax.0[l] = x.0[l] + n.dx.0[l];
+                    ay.0[l] = y.0[l] + n.dy.0[l];
+                    aerr.0[l] = n.err2.0[l] / n.weight.0[l];
+                    adet.0[l] = n.det.0[l];
+                    asteps[l] = steps;
+                }
+            }
         }
-        // Stop early once every lane is there: easy blocks save a whole evaluation.
-        // (|f − q|² = err2 / weight, compared without the division.)
-        if steps > 0 && (0..B).all(|l| n.err2.0[l] <= tol2.0[l] * n.weight.0[l]) {
+        if steps == BLOCK_STEPS || done.iter().all(|&d| d) {
             break;
         }
         x = x + n.dx;
@@ -231,60 +260,39 @@ pub fn invert_block<M: Model, const B: usize>(
         steps += 1;
         if steps >= CHEAP_CHECK_FROM {
             // From the second step on, the iterate is usually at round-off already: check
-            // its residual alone, without the Jacobian, and keep it unpolished if every
-            // lane passes (its error is then ≤ the tolerance over the smallest singular
-            // value of J, far inside the 1e-12 round-trip bound). The Jacobian's sign
-            // comes from the previous iterate, one round-off-sized step away.
+            // its residual alone, without the Jacobian, and keep it unpolished if it passes
+            // (its error is then ≤ the tolerance over the smallest singular value of J, far
+            // inside the 1e-12 round-trip bound). The Jacobian's sign comes from the
+            // previous iterate, one round-off-sized step away.
             let (err2, weight) = m.residual_lanes(dp, x, y, qx, qy);
-            if (0..B).all(|l| err2.0[l] <= tol2.0[l] * weight.0[l]) {
-                let zero = Lanes([0.0; B]);
-                let done = NewtonLanes {
-                    err2,
-                    weight,
-                    dx: zero,
-                    dy: zero,
-                    det: n.det,
-                };
-                return finish_block(m, dp, q, opts, x, y, &done, tol2, steps, out, info);
+            let t = tol2(x, y);
+            for l in 0..B {
+                if !done[l] && err2.0[l] <= t.0[l] * weight.0[l] {
+                    done[l] = true;
+                    ax.0[l] = x.0[l];
+                    ay.0[l] = y.0[l];
+                    aerr.0[l] = err2.0[l] / weight.0[l];
+                    adet.0[l] = n.det.0[l];
+                    asteps[l] = steps;
+                }
+            }
+            if done.iter().all(|&d| d) {
+                break;
             }
         }
     }
-    finish_block(m, dp, q, opts, x, y, &n, tol2, steps, out, info)
-}
-
-/// Accepts each lane whose residual meets the tolerance inside the domain (at x + dx) and
-/// hands the others to [`invert_point`].
-#[inline(always)]
-#[allow(clippy::too_many_arguments)]
-fn finish_block<M: Model, const B: usize>(
-    m: &M,
-    dp: &[Dual<2>],
-    q: &[[f64; 2]; B],
-    opts: &InverseOptions,
-    x: Lanes<B>,
-    y: Lanes<B>,
-    n: &NewtonLanes<B>,
-    tol2: Lanes<B>,
-    steps: u32,
-    out: &mut [[f64; 2]; B],
-    info: &mut [PointInfo; B],
-) {
     let r2max = opts.domain_radius * opts.domain_radius;
-    let xp = x + n.dx;
-    let yp = y + n.dy;
-    // Whole lanes at a time: the division and root vectorize, where one lane at a time
-    // they are a tenth of the block's cost.
-    let residual = (n.err2 / n.weight).sqrt();
-    let r2 = xp * xp + yp * yp;
-    // NaN anywhere fails these comparisons and takes the careful path.
-    let ok = |l: usize| n.err2.0[l] <= tol2.0[l] * n.weight.0[l] && r2.0[l] < r2max && n.det.0[l] > 0.0;
-    let all_ok = (0..B).fold(true, |a, l| a & ok(l));
+    // Whole lanes at a time: the root vectorizes, where one lane at a time it is a tenth
+    // of the block's cost.
+    let residual = aerr.sqrt();
+    let r2 = ax * ax + ay * ay;
     for l in 0..B {
-        if all_ok || ok(l) {
-            out[l] = [xp.0[l], yp.0[l]];
+        // NaN anywhere fails these comparisons and takes the careful path.
+        if done[l] && r2.0[l] < r2max && adet.0[l] > 0.0 {
+            out[l] = [ax.0[l], ay.0[l]];
             info[l] = PointInfo {
                 status: Status::Converged,
-                iterations: steps,
+                iterations: asteps[l],
                 residual: residual.0[l],
             };
         } else {

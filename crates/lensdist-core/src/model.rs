@@ -178,8 +178,22 @@ pub trait Model: Send + Sync + Clone + 'static {
     /// domain is found along a single ray.
     fn radially_symmetric(&self) -> bool;
     /// A radius beyond which no fold of the direct map can start (or beyond which the
-    /// model is not meant to be used); the domain search scans `[0, limit]`.
+    /// model is not meant to be used); the domain search scans up to it. It must scale with
+    /// the units: coordinates λ times larger (and coefficients rescaled to match) give a
+    /// limit λ times larger.
     fn domain_scan_limit(&self) -> f64;
+
+    /// Where the model itself ends: the radius of a pole or branch end of its formula
+    /// (FOV's tan(ω r) at ω r = π/2), past which it is not defined even where the formula
+    /// still evaluates. The invertible domain is the smaller of this and the fold, and the
+    /// direct map is NaN past it.
+    fn domain_end(&self) -> f64 {
+        f64::INFINITY
+    }
+
+    /// Whether `map` may be instantiated at [`Lanes`]: true when the formula takes no branch
+    /// on a value (`Real::re`), which at `Lanes` would follow the first lane for all of them.
+    const LANE_MAP: bool = false;
 
     /// Direct map and its Jacobian with respect to the point, `j[row][col] = ∂out_row/∂p_col`.
     /// `dual_params` is `self.params()` lifted to `Dual<2>` once by the caller, so the hot

@@ -88,8 +88,19 @@ pub fn build(
     layout: &Layout,
     params: Vec<f64>,
 ) -> Result<Box<dyn DynModel>, ModelError> {
-    (entry(name)?.build)(direction, layout, params)
+    let entry = entry(name)?;
+    // Checked before any model sizes a vector by the layout: a count of 2^63 would
+    // otherwise abort on allocation instead of being an error.
+    if let Some((key, &n)) = layout.0.iter().find(|(_, &n)| n > MAX_GROUP) {
+        return Err(ModelError(format!(
+            "{name}: layout group {key:?} has {n} entries; at most {MAX_GROUP} are supported"
+        )));
+    }
+    (entry.build)(direction, layout, params)
 }
+
+/// The most parameters one layout group may hold (the order-40 polynomial has 861).
+pub const MAX_GROUP: usize = 4096;
 
 /// A model behind a pointer: what the bindings and the registry hand around. Each method
 /// runs the model's monomorphized kernel, so dispatch happens once per batch, not per point.
@@ -102,6 +113,8 @@ pub trait DynModel: Send + Sync {
     /// The radius of the largest origin-centred disk on which the direct map is locally
     /// invertible (its Jacobian determinant stays positive); `inf` when it never folds.
     fn invertible_radius(&self) -> f64;
+    /// [`Model::domain_end`]: where the model's formula ends (`inf` for most).
+    fn domain_end(&self) -> f64;
     /// The direct map over a flat `[x0, y0, x1, y1, …]` buffer.
     fn direct(&self, pts: &[f64], out: &mut [f64], threads: usize) {
         self.direct_in(pts, out, &Frame::default(), threads)
@@ -160,6 +173,9 @@ impl<M: Model> DynModel for Erased<M> {
     }
     fn invertible_radius(&self) -> f64 {
         domain::invertible_radius(&self.0)
+    }
+    fn domain_end(&self) -> f64 {
+        self.0.domain_end()
     }
     fn direct_in(&self, pts: &[f64], out: &mut [f64], frame: &Frame, threads: usize) {
         batch::direct_in(&self.0, pts, out, frame, threads)

@@ -270,6 +270,10 @@ fn points_past_the_fold_are_flagged_or_land_inside() {
             let r = c.domain * (1.01 + i as f64 * 0.005);
             let x = [r * t.cos(), r * t.sin()];
             let y = direct1(&*c.model, x);
+            if y[0].is_nan() {
+                // Past where the model ends (FOV's pole) the direct map has no value.
+                continue;
+            }
             let (back, info) = inverse1(&*c.model, y, c.domain);
             match info.status {
                 Status::Converged => {

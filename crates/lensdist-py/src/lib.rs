@@ -1,17 +1,19 @@
 //! Python bindings of lensdist-core: thin wrappers that check buffers, release the GIL and
 //! hand NumPy arrays back. The Python package `lensdist` holds the user-facing API.
 
+use lensdist_core::batch::MAX_THREADS;
 use lensdist_core::batch::{Affine, Frame};
-use lensdist_core::{Direction, DynModel, InverseOptions, Layout, PointInfo, REGISTRY};
+use lensdist_core::{Direction, DynModel, InverseOptions, Layout, PointInfo, Status, REGISTRY};
 use numpy::{PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray2, PyUntypedArrayMethods};
-use pyo3::exceptions::PyValueError;
+use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use std::collections::BTreeMap;
+use std::sync::OnceLock;
 
 type Built = Box<dyn DynModel>;
 
-/// Points per slab when the caller wants no per-point flags: large enough to keep every
-/// thread busy (8 parallel tasks of the core's 8192-point chunks), small enough to stay in cache.
+/// Points per slab of the inverse: large enough to keep every thread busy (8 parallel
+/// tasks of the core's 8192-point chunks), small enough for its flags to stay in cache.
 const SLAB_POINTS: usize = 65536;
 
 fn build(name: &str, direction: &str, layout: BTreeMap<String, usize>, params: Vec<f64>) -> PyResult<Built> {
@@ -76,60 +78,214 @@ fn examples(name: &str) -> PyResult<Vec<(String, String, BTreeMap<String, usize>
         .collect())
 }
 
-/// Validates a model and returns its `[(param, unit)]`.
-#[pyfunction]
-fn describe(
-    name: &str,
-    direction: &str,
-    layout: BTreeMap<String, usize>,
-    params: Vec<f64>,
-) -> PyResult<Vec<(String, String)>> {
-    let m = build(name, direction, layout, params)?;
-    Ok(m.param_specs().into_iter().map(|s| (s.name, s.unit)).collect())
+/// A built model: the registry name, direction, layout and parameters checked once, its
+/// invertible radius computed on first use and kept. Every call on it only checks the
+/// point buffer, so a one-point call costs a few hundred nanoseconds of binding.
+#[pyclass(frozen, module = "lensdist._core")]
+struct CoreModel {
+    model: Built,
+    radius: OnceLock<f64>,
 }
 
-/// The radius of the invertible disk of the model's direct map (`inf`: it never folds).
-#[pyfunction]
-fn invertible_radius(
-    py: Python<'_>,
-    name: &str,
-    direction: &str,
-    layout: BTreeMap<String, usize>,
-    params: Vec<f64>,
-) -> PyResult<f64> {
-    let m = build(name, direction, layout, params)?;
-    Ok(py.detach(|| m.invertible_radius()))
+fn check_threads(threads: usize) -> PyResult<usize> {
+    if threads > MAX_THREADS {
+        return Err(PyValueError::new_err(format!(
+            "threads: at most {MAX_THREADS} are supported, got {threads}"
+        )));
+    }
+    Ok(threads)
 }
+
+/// Runs a kernel with the GIL released; a panic in it (a bug) becomes a Python
+/// RuntimeError instead of aborting the interpreter's caller with a PanicException.
+fn run_kernel<T: Send>(py: Python<'_>, f: impl FnOnce() -> T + Send) -> PyResult<T> {
+    py.detach(|| std::panic::catch_unwind(std::panic::AssertUnwindSafe(f)))
+        .map_err(|e| {
+            let msg = e
+                .downcast_ref::<String>()
+                .cloned()
+                .or_else(|| e.downcast_ref::<&str>().map(|s| s.to_string()))
+                .unwrap_or_else(|| "unknown".into());
+            PyRuntimeError::new_err(format!("lensdist core failed: {msg}"))
+        })
+}
+
+#[pymethods]
+impl CoreModel {
+    #[new]
+    fn new(name: &str, direction: &str, layout: BTreeMap<String, usize>, params: Vec<f64>) -> PyResult<Self> {
+        Ok(CoreModel {
+            model: build(name, direction, layout, params)?,
+            radius: OnceLock::new(),
+        })
+    }
+
+    /// `[(param, unit)]` in the order of the parameters.
+    fn param_specs(&self) -> Vec<(String, String)> {
+        self.model.param_specs().into_iter().map(|s| (s.name, s.unit)).collect()
+    }
+
+    /// The radius of the invertible disk of the direct map (`inf`: it never folds).
+    fn invertible_radius(&self, py: Python<'_>) -> PyResult<f64> {
+        if let Some(r) = self.radius.get() {
+            return Ok(*r);
+        }
+        let r = run_kernel(py, || self.model.invertible_radius())?;
+        Ok(*self.radius.get_or_init(|| r))
+    }
+
+    /// Where the model itself ends (a pole of its formula); `inf` for most models.
+    fn domain_end(&self) -> f64 {
+        self.model.domain_end()
+    }
+
+    /// The direct map of `(N, 2)` points, between optional affine maps `pre` and `post`,
+    /// and with `with_info` its flags: a finite output is CONVERGED, a non-finite one
+    /// NON_FINITE where the input was, OUTSIDE_DOMAIN where the formula itself overflowed
+    /// or met a pole (or the point lies past [`CoreModel::domain_end`]).
+    #[pyo3(signature = (pts, threads, pre=None, post=None, with_info=false))]
+    fn direct<'py>(
+        &self,
+        py: Python<'py>,
+        pts: PyReadonlyArray2<'py, f64>,
+        threads: usize,
+        pre: Option<[f64; 6]>,
+        post: Option<[f64; 6]>,
+        with_info: bool,
+    ) -> PyResult<(Bound<'py, PyArray2<f64>>, Option<Flags<'py>>)> {
+        let threads = check_threads(threads)?;
+        let src = points(&pts)?;
+        let n = src.len() / 2;
+        let fr = frame(pre, post);
+        let (arr, out) = output(py, n)?;
+        if !with_info {
+            run_kernel(py, || self.model.direct_in(src, out, &fr, threads))?;
+            return Ok((arr, None));
+        }
+        // SAFETY: new arrays, each element written below before Python sees it.
+        let status = unsafe { PyArray1::<u8>::new(py, [n], false) };
+        let residual = unsafe { PyArray1::<f64>::new(py, [n], false) };
+        let iterations = PyArray1::<u32>::zeros(py, [n], false);
+        let st = unsafe { slice_of(&status, n) };
+        let re = unsafe { slice_of(&residual, n) };
+        run_kernel(py, || {
+            self.model.direct_in(src, out, &fr, threads);
+            for (i, (p, o)) in src.chunks_exact(2).zip(out.chunks_exact(2)).enumerate() {
+                let (code, r) = if o[0].is_finite() && o[1].is_finite() {
+                    (Status::Converged, 0.0)
+                } else if p[0].is_finite() && p[1].is_finite() {
+                    (Status::OutsideDomain, f64::NAN)
+                } else {
+                    (Status::NonFinite, f64::NAN)
+                };
+
+                st[i] = code as u8;
+                re[i] = r;
+            }
+        })?;
+        Ok((arr, Some((status, iterations, residual))))
+    }
+
+    /// The inverse map of `(N, 2)` points: `(points, status, iterations, residual)`; the
+    /// three flag arrays are `None` unless `with_info`. `domain_radius` NaN: the model's own.
+    #[pyo3(signature = (pts, threads, max_iterations, domain_radius=f64::NAN, pre=None, post=None, with_info=true))]
+    #[allow(clippy::too_many_arguments, clippy::type_complexity)]
+    fn inverse<'py>(
+        &self,
+        py: Python<'py>,
+        pts: PyReadonlyArray2<'py, f64>,
+        threads: usize,
+        max_iterations: u32,
+        domain_radius: f64,
+        pre: Option<[f64; 6]>,
+        post: Option<[f64; 6]>,
+        with_info: bool,
+    ) -> PyResult<(Bound<'py, PyArray2<f64>>, Option<Flags<'py>>)> {
+        let threads = check_threads(threads)?;
+        let radius = if domain_radius.is_nan() {
+            self.invertible_radius(py)?
+        } else {
+            domain_radius
+        };
+        let src = points(&pts)?;
+        let n = src.len() / 2;
+        let fr = frame(pre, post);
+        let (arr, out) = output(py, n)?;
+        let opts = InverseOptions {
+            max_iterations,
+            domain_radius: radius,
+        };
+        let flags = if with_info {
+            // SAFETY: new arrays, each element written below before Python sees it.
+            let status = unsafe { PyArray1::<u8>::new(py, [n], false) };
+            let iterations = unsafe { PyArray1::<u32>::new(py, [n], false) };
+            let residual = unsafe { PyArray1::<f64>::new(py, [n], false) };
+            let st = unsafe { slice_of(&status, n) };
+            let it = unsafe { slice_of(&iterations, n) };
+            let re = unsafe { slice_of(&residual, n) };
+            run_kernel(py, || {
+                self.slabs(src, out, &opts, &fr, threads, |start, info| {
+                    for (k, i) in info.iter().enumerate() {
+                        st[start + k] = i.status as u8;
+                        it[start + k] = i.iterations;
+                        re[start + k] = i.residual;
+                    }
+                })
+            })?;
+            Some((status, iterations, residual))
+        } else {
+            run_kernel(py, || self.slabs(src, out, &opts, &fr, threads, |_, _| ()))?;
+            None
+        };
+        Ok((arr, flags))
+    }
+
+    /// Jacobians of the direct map: `(N, 2, 2)` with respect to the point (`wrt="point"`)
+    /// or `(N, 2, P)` with respect to the parameters (`wrt="params"`), flattened.
+    fn jacobian<'py>(
+        &self,
+        py: Python<'py>,
+        pts: PyReadonlyArray2<'py, f64>,
+        wrt: &str,
+        threads: usize,
+    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let threads = check_threads(threads)?;
+        let src = points(&pts)?;
+        let n = src.len() / 2;
+        let by_point = match wrt {
+            "point" => true,
+            "params" => false,
+            other => {
+                return Err(PyValueError::new_err(format!(
+                    "wrt must be \"point\" or \"params\", got {other:?}"
+                )))
+            }
+        };
+        let per_point = if by_point { 4 } else { 2 * self.model.params().len() };
+        let out = run_kernel(py, || {
+            let mut out = vec![0.0; n * per_point];
+            if by_point {
+                self.model.jacobian_point(src, &mut out, threads);
+            } else {
+                self.model.jacobian_params(src, &mut out, threads);
+            }
+            out
+        })?;
+        Ok(PyArray1::from_vec(py, out))
+    }
+}
+
+type Flags<'py> = (
+    Bound<'py, PyArray1<u8>>,
+    Bound<'py, PyArray1<u32>>,
+    Bound<'py, PyArray1<f64>>,
+);
 
 fn frame(pre: Option<[f64; 6]>, post: Option<[f64; 6]>) -> Frame {
     Frame {
         pre: pre.map(Affine).unwrap_or_default(),
         post: post.map(Affine).unwrap_or_default(),
     }
-}
-
-/// The direct map of `(N, 2)` points, between optional affine maps `pre` and `post`.
-#[pyfunction]
-#[pyo3(signature = (name, direction, layout, params, pts, threads, pre=None, post=None))]
-#[allow(clippy::too_many_arguments)]
-fn direct<'py>(
-    py: Python<'py>,
-    name: &str,
-    direction: &str,
-    layout: BTreeMap<String, usize>,
-    params: Vec<f64>,
-    pts: PyReadonlyArray2<'py, f64>,
-    threads: usize,
-    pre: Option<[f64; 6]>,
-    post: Option<[f64; 6]>,
-) -> PyResult<Bound<'py, PyArray2<f64>>> {
-    let m = build(name, direction, layout, params)?;
-    let src = points(&pts)?;
-    let n = src.len() / 2;
-    let fr = frame(pre, post);
-    let (arr, out) = output(py, n)?;
-    py.detach(|| m.direct_in(src, out, &fr, threads));
-    Ok(arr)
 }
 
 /// A fresh `(n, 2)` NumPy array and its buffer. NumPy's allocator asks the kernel for huge
@@ -146,109 +302,42 @@ fn output<'py>(py: Python<'py>, n: usize) -> PyResult<(Bound<'py, PyArray2<f64>>
     Ok((arr, buf))
 }
 
-/// The inverse map of `(N, 2)` points: `(points, status, iterations, residual)`; the three
-/// flag arrays are empty unless `with_info` (gathering them is a pass over memory).
-#[pyfunction]
-#[pyo3(signature = (name, direction, layout, params, pts, threads, domain_radius, max_iterations, pre=None, post=None, with_info=true))]
-#[allow(clippy::too_many_arguments, clippy::type_complexity)]
-fn inverse<'py>(
-    py: Python<'py>,
-    name: &str,
-    direction: &str,
-    layout: BTreeMap<String, usize>,
-    params: Vec<f64>,
-    pts: PyReadonlyArray2<'py, f64>,
-    threads: usize,
-    domain_radius: f64,
-    max_iterations: u32,
-    pre: Option<[f64; 6]>,
-    post: Option<[f64; 6]>,
-    with_info: bool,
-) -> PyResult<(
-    Bound<'py, PyArray2<f64>>,
-    Bound<'py, PyArray1<u8>>,
-    Bound<'py, PyArray1<u32>>,
-    Bound<'py, PyArray1<f64>>,
-)> {
-    let m = build(name, direction, layout, params)?;
-    let src = points(&pts)?;
-    let n = src.len() / 2;
-    let fr = frame(pre, post);
-    let (arr, out) = output(py, n)?;
-    let (status, iterations, residual) = py.detach(|| {
-        let radius = if domain_radius.is_nan() {
-            m.invertible_radius()
-        } else {
-            domain_radius
-        };
-        let opts = InverseOptions {
-            max_iterations,
-            domain_radius: radius,
-        };
-        let info = if with_info {
-            let mut info = vec![PointInfo::default(); n];
-            m.inverse_in(src, out, &mut info, &opts, &fr, threads);
-            info
-        } else {
-            // Without flags, slabs reuse one small scratch buffer instead of a 16-byte
-            // record per point that nobody reads (16 MB per million points).
-            let mut scratch = vec![PointInfo::default(); SLAB_POINTS];
-            for (s, o) in src.chunks(2 * SLAB_POINTS).zip(out.chunks_mut(2 * SLAB_POINTS)) {
-                m.inverse_in(s, o, &mut scratch[..s.len() / 2], &opts, &fr, threads);
-            }
-            Vec::new()
-        };
-        let status: Vec<u8> = info.iter().map(|i| i.status as u8).collect();
-        let iterations: Vec<u32> = info.iter().map(|i| i.iterations).collect();
-        let residual: Vec<f64> = info.iter().map(|i| i.residual).collect();
-        (status, iterations, residual)
-    });
-    Ok((
-        arr,
-        PyArray1::from_vec(py, status),
-        PyArray1::from_vec(py, iterations),
-        PyArray1::from_vec(py, residual),
-    ))
+/// The buffer of a fresh 1-D array of `n` elements.
+///
+/// # Safety
+/// The array must be new (nothing else refers to its buffer) and hold `n` elements.
+unsafe fn slice_of<'a, T: numpy::Element>(arr: &Bound<'_, PyArray1<T>>, n: usize) -> &'a mut [T] {
+    if n == 0 {
+        return &mut [];
+    }
+    unsafe { std::slice::from_raw_parts_mut(arr.data(), n) }
 }
 
-/// Jacobians of the direct map: `(N, 2, 2)` with respect to the point (`wrt="point"`) or
-/// `(N, 2, P)` with respect to the parameters (`wrt="params"`).
-#[pyfunction]
-#[pyo3(signature = (name, direction, layout, params, pts, wrt, threads))]
-#[allow(clippy::too_many_arguments)]
-fn jacobian<'py>(
-    py: Python<'py>,
-    name: &str,
-    direction: &str,
-    layout: BTreeMap<String, usize>,
-    params: Vec<f64>,
-    pts: PyReadonlyArray2<'py, f64>,
-    wrt: &str,
-    threads: usize,
-) -> PyResult<Bound<'py, PyArray1<f64>>> {
-    let m = build(name, direction, layout, params)?;
-    let src = points(&pts)?;
-    let n = src.len() / 2;
-    let by_point = match wrt {
-        "point" => true,
-        "params" => false,
-        other => {
-            return Err(PyValueError::new_err(format!(
-                "wrt must be \"point\" or \"params\", got {other:?}"
-            )))
+impl CoreModel {
+    /// The inverse in slabs of [`SLAB_POINTS`] through one scratch buffer of per-point
+    /// records, handed to `sink` with the slab's first index while still in cache: the flags
+    /// then cost one pass over three small arrays instead of a 16-byte record per point.
+    fn slabs(
+        &self,
+        src: &[f64],
+        out: &mut [f64],
+        opts: &InverseOptions,
+        fr: &Frame,
+        threads: usize,
+        mut sink: impl FnMut(usize, &[PointInfo]),
+    ) {
+        let n = src.len() / 2;
+        let mut scratch = vec![PointInfo::default(); n.min(SLAB_POINTS)];
+        for (k, (s, o)) in src
+            .chunks(2 * SLAB_POINTS)
+            .zip(out.chunks_mut(2 * SLAB_POINTS))
+            .enumerate()
+        {
+            let info = &mut scratch[..s.len() / 2];
+            self.model.inverse_in(s, o, info, opts, fr, threads);
+            sink(k * SLAB_POINTS, info);
         }
-    };
-    let per_point = if by_point { 4 } else { 2 * m.params().len() };
-    let out = py.detach(|| {
-        let mut out = vec![0.0; n * per_point];
-        if by_point {
-            m.jacobian_point(src, &mut out, threads);
-        } else {
-            m.jacobian_params(src, &mut out, threads);
-        }
-        out
-    });
-    Ok(PyArray1::from_vec(py, out))
+    }
 }
 
 /// The vector instruction set of the batch inverse: "avx512", "avx2" or "baseline".
@@ -261,22 +350,26 @@ fn simd() -> &'static str {
     }
 }
 
+/// The highest series order computed: O(order² · len k) work, a fraction of a second here.
+const MAX_SERIES_ORDER: usize = 10_000;
+
 /// b1..b_order of the inverse series of r' = r (1 + k1 r² + …) (Drap & Lefèvre).
 #[pyfunction]
-fn inverse_series(k: Vec<f64>, order: usize) -> Vec<f64> {
-    lensdist_core::series::inverse_series(&k, order)
+fn inverse_series(py: Python<'_>, k: Vec<f64>, order: usize) -> PyResult<Vec<f64>> {
+    if order > MAX_SERIES_ORDER {
+        return Err(PyValueError::new_err(format!(
+            "order: at most {MAX_SERIES_ORDER} is supported, got {order}"
+        )));
+    }
+    run_kernel(py, || lensdist_core::series::inverse_series(&k, order))
 }
 
 #[pymodule]
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(models, m)?)?;
     m.add_function(wrap_pyfunction!(layout_for, m)?)?;
-    m.add_function(wrap_pyfunction!(describe, m)?)?;
     m.add_function(wrap_pyfunction!(examples, m)?)?;
-    m.add_function(wrap_pyfunction!(invertible_radius, m)?)?;
-    m.add_function(wrap_pyfunction!(direct, m)?)?;
-    m.add_function(wrap_pyfunction!(inverse, m)?)?;
-    m.add_function(wrap_pyfunction!(jacobian, m)?)?;
+    m.add_class::<CoreModel>()?;
     m.add_function(wrap_pyfunction!(inverse_series, m)?)?;
     m.add_function(wrap_pyfunction!(simd, m)?)?;
     Ok(())

@@ -16,7 +16,7 @@
 //! coordinates: k_i and d_i in L^-2i, p1 p2 s1 s3 in L^-1, p3 in L^-2, p4 in L^-4,
 //! s2 s4 in L^-3, τ in radians.
 
-use super::common::{cauchy_root_bound, poly_add, poly_deriv, poly_mul};
+use super::common::{poly_add, poly_deriv, poly_mul, root_bound};
 use crate::model::{
     newton_from_jacobian, residual_from_value, Direction, Example, LaneJac, Layout, Model, ModelError, NewtonLanes,
     ParamSpec,
@@ -248,6 +248,7 @@ impl Model for Brown {
     const NAME: &'static str = "brown";
     const SUMMARY: &'static str = "Brown–Conrady: radial polynomial (k), OpenCV's rational denominator (d), decentering (p1, p2 and Metashape's p3, p4), thin prism (s1..s4), tilt (tx, ty)";
     const LAYOUT_KEYS: &'static [&'static str] = &KEYS;
+    const LANE_MAP: bool = true;
 
     fn from_layout(direction: Direction, layout: &Layout, params: Vec<f64>) -> Result<Self, ModelError> {
         Brown::from_layout_checked(direction, layout, params)
@@ -349,7 +350,7 @@ impl Model for Brown {
     fn domain_scan_limit(&self) -> f64 {
         let [k, d, p, s, t] = self.split(&self.params);
         // The radial fold is a root in s = r² of d/dr [r N(r²)/D(r²)]'s numerator,
-        // h(s) = N D + 2 s (N' D − N D'); Cauchy's bound on it (and on D's poles) is rigorous.
+        // h(s) = N D + 2 s (N' D − N D'); Fujiwara's bound on it (and on D's poles) is rigorous.
         let n: Vec<f64> = std::iter::once(1.0).chain(k.iter().copied()).collect();
         let dd: Vec<f64> = std::iter::once(1.0).chain(d.iter().copied()).collect();
         let nd = poly_mul(&n, &dd);
@@ -357,7 +358,7 @@ impl Model for Brown {
         let mut s_cross = vec![0.0];
         s_cross.extend(cross);
         let h = poly_add(&nd, &s_cross, 2.0);
-        let mut limit = cauchy_root_bound(&h).max(cauchy_root_bound(&dd)).sqrt();
+        let mut limit = root_bound(&h).max(root_bound(&dd)).sqrt();
         // The non-radial terms have no such bound; a term of size c·r^e matters from
         // r ≈ |c|^(-1/e) on, so scanning ten times past the largest such radius is ample.
         let mut scale = |c: f64, e: f64| {
@@ -376,10 +377,12 @@ impl Model for Brown {
         for &c in t {
             scale(c.sin(), 1.0);
         }
+        // Twice the bound: at the bound itself the determinant may be a rounding error
+        // away from zero (a one-term model folds exactly there).
         if limit == 0.0 {
             f64::INFINITY
         } else {
-            limit.min(1e8)
+            2.0 * limit
         }
     }
 

@@ -65,15 +65,28 @@ pub(crate) fn single_group(model: &str, layout: &Layout, key: &str) -> Result<us
     Ok(layout.get(key))
 }
 
-/// Largest modulus of a root of `a[0] + a[1] s + …` (Cauchy's bound); 0 when constant.
-pub(crate) fn cauchy_root_bound(a: &[f64]) -> f64 {
+/// A bound on the moduli of the roots of `a[0] + a[1] s + …` (Fujiwara's,
+/// 2·max |a_{n−i}/a_n|^{1/i} with the last term halved); 0 when constant.
+///
+/// Unlike Cauchy's 1 + max |a_i/a_n| it is homogeneous: substituting s → λs scales it by λ
+/// exactly, so a model written in other units gets the same domain scan in those units.
+pub(crate) fn root_bound(a: &[f64]) -> f64 {
     let Some(n) = a.iter().rposition(|&c| c != 0.0) else {
         return 0.0;
     };
     if n == 0 {
         return 0.0;
     }
-    1.0 + a[..n].iter().map(|c| (c / a[n]).abs()).fold(0.0, f64::max)
+    let lead = a[n].abs();
+    let mut bound: f64 = 0.0;
+    for i in 1..=n {
+        let mut c = a[n - i].abs() / lead;
+        if i == n {
+            c *= 0.5;
+        }
+        bound = bound.max(c.powf(1.0 / i as f64));
+    }
+    2.0 * bound
 }
 
 pub(crate) fn poly_mul(a: &[f64], b: &[f64]) -> Vec<f64> {
@@ -105,12 +118,13 @@ pub(crate) fn poly_add(a: &[f64], b: &[f64], scale_b: f64) -> Vec<f64> {
 }
 
 /// A radius past every fold and pole of g(r) = r N(r) / D(r) (N, D ascending in r): the
-/// larger of Cauchy's bounds on the roots of the numerator of g′, (N + r N′) D − r N D′,
-/// and on those of D. Rigorous, since a fold needs g′ = 0 and a pole needs D = 0.
+/// larger of Fujiwara's bounds on the roots of the numerator of g′, (N + r N′) D − r N D′,
+/// and on those of D, doubled so that a fold at the bound itself is inside the scan.
+/// Rigorous, since a fold needs g′ = 0 and a pole needs D = 0.
 pub(crate) fn radial_fold_bound(num: &[f64], den: &[f64]) -> f64 {
     let rn = poly_mul(&[0.0, 1.0], num);
     let dg = poly_add(&poly_mul(&poly_deriv(&rn), den), &poly_mul(&rn, &poly_deriv(den)), -1.0);
-    cauchy_root_bound(&dg).max(cauchy_root_bound(den))
+    2.0 * root_bound(&dg).max(root_bound(den))
 }
 
 /// Ten times the radius at which the strongest term of degree d ≥ 2 (coefficient size

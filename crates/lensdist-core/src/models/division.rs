@@ -25,6 +25,7 @@ impl Model for Division {
     const NAME: &'static str = "division";
     const SUMMARY: &'static str = "division: r' = r / (d0 + d1 r + d2 r² + …) (Grompone von Gioi et al. eq. 2)";
     const LAYOUT_KEYS: &'static [&'static str] = &["d"];
+    const LANE_MAP: bool = true;
 
     fn from_layout(direction: Direction, layout: &Layout, params: Vec<f64>) -> Result<Self, ModelError> {
         let n = single_group(Self::NAME, layout, "d")?;

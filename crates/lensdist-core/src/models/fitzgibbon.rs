@@ -22,6 +22,7 @@ impl Model for Fitzgibbon {
     const NAME: &'static str = "fitzgibbon";
     const SUMMARY: &'static str = "Fitzgibbon's division model p_u = p_d / (1 + λ r_d²), closed-form inverse";
     const LAYOUT_KEYS: &'static [&'static str] = &["lambda"];
+    const LANE_MAP: bool = true;
     const DEFAULT_DIRECTION: Direction = Direction::Correction;
 
     fn from_layout(direction: Direction, layout: &Layout, params: Vec<f64>) -> Result<Self, ModelError> {

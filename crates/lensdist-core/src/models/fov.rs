@@ -112,7 +112,11 @@ impl Model for Fov {
         true
     }
     fn domain_scan_limit(&self) -> f64 {
-        // tan(ω r) has its first pole at ω r = π/2: the model ends there.
+        self.domain_end()
+    }
+    fn domain_end(&self) -> f64 {
+        // tan(ω r) has its first pole at ω r = π/2: the model ends there (past it the
+        // formula repeats itself on the next branch of tan).
         std::f64::consts::FRAC_PI_2 / self.params[1].abs()
     }
 }

@@ -9,7 +9,7 @@
 //! points are pinhole-normalized, so θ < 90°; the model is scanned for folds up to
 //! θ = 89.4° (r = 100), past which it is not meant to be used.
 
-use super::common::{cauchy_root_bound, check_params, numbered, scale, single_group, specs};
+use super::common::{check_params, numbered, root_bound, scale, single_group, specs};
 use crate::model::{Direction, Example, Layout, Model, ModelError, ParamSpec};
 use crate::scalar::{poly1, Real};
 
@@ -95,10 +95,10 @@ impl Model for KannalaBrandt {
         true
     }
     fn domain_scan_limit(&self) -> f64 {
-        // dθ_d/dθ = 1 + 3 k1 θ² + 5 k2 θ⁴ + …: a fold needs a root θ² within Cauchy's bound.
+        // dθ_d/dθ = 1 + 3 k1 θ² + 5 k2 θ⁴ + …: a fold needs a root θ² within Fujiwara's bound.
         let mut d = vec![1.0];
         d.extend(self.params.iter().enumerate().map(|(i, &k)| (2 * i + 3) as f64 * k));
-        let theta = cauchy_root_bound(&d).sqrt();
+        let theta = root_bound(&d).sqrt();
         if theta < MAX_RADIUS.atan() {
             theta.tan()
         } else {

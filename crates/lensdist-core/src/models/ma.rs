@@ -98,6 +98,7 @@ impl<const ID: usize> Model for Ma<ID> {
     const NAME: &'static str = NAMES[ID];
     const SUMMARY: &'static str = "Ma, Chen & Moore's radial model (Table II), closed-form undistortion but for #0";
     const LAYOUT_KEYS: &'static [&'static str] = &["k"];
+    const LANE_MAP: bool = true;
 
     fn from_layout(direction: Direction, layout: &Layout, params: Vec<f64>) -> Result<Self, ModelError> {
         layout.check_keys(Self::NAME, Self::LAYOUT_KEYS)?;

@@ -65,6 +65,7 @@ impl<const EQ: usize> Model for Mallon<EQ> {
     const NAME: &'static str = NAMES[EQ];
     const SUMMARY: &'static str = "Mallon & Whelan's inverse approximation (eqs. 2–5): p_u = p_d (1 − δ(r_d))";
     const LAYOUT_KEYS: &'static [&'static str] = &["k"];
+    const LANE_MAP: bool = true;
     const DEFAULT_DIRECTION: Direction = Direction::Correction;
 
     fn from_layout(direction: Direction, layout: &Layout, params: Vec<f64>) -> Result<Self, ModelError> {

@@ -116,6 +116,7 @@ impl Model for Polynomial {
     const NAME: &'static str = "polynomial";
     const SUMMARY: &'static str = "bivariate polynomial of any order in x, y (Grompone von Gioi et al. eq. 4)";
     const LAYOUT_KEYS: &'static [&'static str] = &["a", "b"];
+    const LANE_MAP: bool = true;
 
     fn from_layout(direction: Direction, layout: &Layout, params: Vec<f64>) -> Result<Self, ModelError> {
         layout.check_keys(Self::NAME, Self::LAYOUT_KEYS)?;

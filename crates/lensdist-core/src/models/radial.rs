@@ -27,6 +27,7 @@ impl Model for Radial {
     const NAME: &'static str = "radial";
     const SUMMARY: &'static str = "radial, all powers: r' = r (k0 + k1 r + k2 r² + …) (Grompone von Gioi et al. eq. 1)";
     const LAYOUT_KEYS: &'static [&'static str] = &["k"];
+    const LANE_MAP: bool = true;
 
     fn from_layout(direction: Direction, layout: &Layout, params: Vec<f64>) -> Result<Self, ModelError> {
         let n = single_group(Self::NAME, layout, "k")?;

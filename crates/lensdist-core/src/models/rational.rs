@@ -42,6 +42,7 @@ impl Model for Rational {
     const SUMMARY: &'static str =
         "rational function: ratios of bivariate polynomials of any order (Grompone von Gioi et al. eq. 5)";
     const LAYOUT_KEYS: &'static [&'static str] = &["a", "b", "c"];
+    const LANE_MAP: bool = true;
 
     fn from_layout(direction: Direction, layout: &Layout, params: Vec<f64>) -> Result<Self, ModelError> {
         layout.check_keys(Self::NAME, Self::LAYOUT_KEYS)?;
