@@ -1,18 +1,19 @@
 """``ld.fit``: exact recovery where the family contains the truth, conditioning to order 20,
-unknown centre and homography, and Grompone von Gioi et al.'s Table 2 cells."""
+unknown centre and homography, nested families never fitting worse than what they
+contain, and refusing underdetermined fits. The papers' tables are in test_studies.py."""
 
 from __future__ import annotations
 
-import csv
-import io
-import math
+import sys
 
 import numpy as np
 import pytest
+import scipy.linalg
 
 import lensdist as ld
-from lensdist.cli import main
-from lensdist.studies import grompone
+from lensdist.studies import grompone, mallon
+
+fit_module = sys.modules["lensdist.fit"]  # ``lensdist.fit`` the attribute is the function
 
 U = grompone.grid()  # 5104 points of the 1761 × 1174 image (Sec. 3.1)
 C = grompone.CENTER
@@ -151,41 +152,6 @@ def test_bad_input():
         ld.fit("radial", U, U, center="guess")
 
 
-#: Cells of Table 2 (known centre) our fits must match within the study's factor: the
-#: radial, division and polynomial rows on the radial, division and polynomial columns.
-TABLE_2_ROWS = [("R", 4), ("D", 2), ("D", 4), ("P", 3), ("P", 8), ("P", 15)]
-TABLE_2_COLUMNS = ["R2", "D4", "P4"]
-
-
-def test_table_2_cells_match_the_paper():
-    paper = grompone._parse(grompone.PAPER[2])
-    rows = {(lab, o): i for i, (lab, _, o) in enumerate(grompone.CORRECTIONS)}
-    for name in TABLE_2_COLUMNS:
-        d = _data(name)
-        for lab, order in TABLE_2_ROWS:
-            family = next(f for lb, f, o in grompone.CORRECTIONS if lb == lab and o == order)
-            res = ld.fit(family, d, U, order=order, direction="correction", center=C)
-            mean, _ = paper[rows[(lab, order)]][grompone.COLUMNS.index(name)]
-            ratio = max(res.mean_error / mean, mean / res.mean_error)
-            assert ratio < grompone.FACTOR, f"{lab}{order} on {name}: {res.mean_error} vs {mean}"
-
-
-def test_study_grompone_csv(tmp_path):
-    out = tmp_path / "t4.csv"
-    assert main(["study", "grompone", "--table", "4", "--format", "csv", "-o", str(out)]) == 0
-    rows = list(csv.DictReader(io.StringIO(out.read_text())))
-    assert list(rows[0]) == list(grompone.CSV_COLUMNS)
-    assert len(rows) == len(grompone.CORRECTIONS) * len(grompone.COLUMNS)
-    # Sec. 3.4: with tangential distortion the radial models stay near 1e+0 px while the
-    # order-15 polynomial reaches 1e-7 px or better.
-    keys = ("correction", "correction_order", "distortion", "distortion_order")
-    cell = {tuple(r[k] for k in keys): r for r in rows}
-    assert float(cell[("R", "4", "R", "4")]["mean_px"]) > 1.0
-    assert float(cell[("P", "15", "R", "4")]["mean_px"]) < 0.05
-    assert float(cell[("P", "15", "P", "3")]["mean_px"]) < 1e-6
-    assert all(math.isfinite(float(r["mean_px"])) for r in rows)
-
-
 def test_table_3_radial_and_division_find_the_centre():
     # Sec. 3.2: "for the radial model and the division model, the LM could still find the
     # true distortion center, and the minimized error was the same as when the distortion
@@ -199,3 +165,215 @@ def test_table_3_radial_and_division_find_the_centre():
         )
         assert found.mean_error == pytest.approx(known.mean_error, rel=0.05)
         assert np.hypot(*(np.asarray(found.model.center) - C)) < 0.5
+
+
+# --------------------------------------------------------------------------- nesting
+
+#: Mallon & Whelan's Fig. 2 level where eq. 5 from its algebraic start alone ended worse
+#: than eq. 4 (D̄ 3.55e-4 against 2.41e-4, the issue's 3.4e-4 against 2.3e-4).
+ISSUE_K1 = -0.15
+
+
+def _mallon_noisy(k1: float) -> tuple[np.ndarray, np.ndarray]:
+    """The study's Fig. 2 data at level ``k1``: (noisy distorted points, ideal points)."""
+    pts, _ = mallon.grid()
+    for level, _, _, d_obs in mallon.levels(noise=True):
+        if abs(level - k1) < 1e-12:  # LEVELS come from linspace
+            return d_obs, pts
+    raise AssertionError(f"no Fig. 2 level {k1}")
+
+
+def test_mallon5_never_fits_worse_than_mallon4_on_noisy_data():
+    d_obs, pts = _mallon_noisy(ISSUE_K1)
+    eq5 = ld.fit("mallon5", d_obs, pts, direction="correction")
+    eq4 = ld.fit("mallon4", d_obs, pts, direction="correction")
+    # Exact, not approximate: eq. 4's own fit, embedded in eq. 5, is one of eq. 5's
+    # candidates, and its cost is evaluated the same way.
+    assert eq5.mean_error <= eq4.mean_error
+    # ... and here eq. 5's extra freedom buys something real: the noise floor is
+    # σ√2 = 2.2e-4 and eq. 4 sits 9 % above it.
+    assert eq5.mean_error < 0.99 * eq4.mean_error
+
+
+@pytest.mark.parametrize("k1", [round(float(k), 2) for k in mallon.LEVELS[mallon.LEVELS < 0]])
+def test_mallon5_contains_every_mallon_form_at_every_fig_2_level(k1):
+    d_obs, pts = _mallon_noisy(k1)
+    eq5 = ld.fit("mallon5", d_obs, pts, direction="correction").mean_error
+    for inner in ("mallon2", "mallon3", "mallon4", "fitzgibbon"):
+        assert eq5 <= ld.fit(inner, d_obs, pts, direction="correction").mean_error, inner
+
+
+#: Linear least squares with a known centre is exact, so a linear container is compared
+#: with what it contains up to the solver's round-off on these O(1) coordinates, not
+#: exactly: 1e-12 relative of D̄.
+LINEAR_ROUNDOFF_REL = 1e-12
+
+
+def _barrel_pairs(center=(0.0, 0.0)):
+    """Mallon's grid distorted by k1 = −0.3, k2 = −0.15 (a strong barrel), with σ = 1e-4
+    noise on the distorted points: (ideal, distorted)."""
+    pts, _ = mallon.grid()
+    pts = pts + center
+    d = ld.model("brown", [-0.3, -0.15, 0.0, 0.0], center=center).distort(pts)
+    rng = np.random.default_rng(17)
+    return pts, d + rng.normal(0.0, 1e-4, d.shape)
+
+
+def _nestings():
+    """Every direct containment the fit enforces: (family, order, contained, its order)."""
+    out = []
+    for family, order in [
+        ("mallon5", None),
+        ("ma0", None),
+        ("ma3", None),
+        ("ma6", None),
+        ("ma7", None),
+        ("ma8", None),
+        ("ma9", None),
+        ("radial", 1),
+        ("radial", 2),
+        ("radial", 4),
+        ("division", 1),
+        ("division", 2),
+        ("division", 3),
+        ("brown", 1),
+        ("brown", 2),
+        ("kannala_brandt", 2),
+        ("polynomial", 3),
+        ("rational", 2),
+        ("fov", 2),
+    ]:
+        for inner, inner_order, _ in fit_module._contained(family, order or 0):
+            out.append((family, order, inner, inner_order or None))
+    return out
+
+
+@pytest.mark.parametrize(("family", "order", "inner", "inner_order"), _nestings())
+@pytest.mark.parametrize("direction", ["distortion", "correction"])
+def test_a_family_never_fits_worse_than_one_it_contains(
+    family, order, inner, inner_order, direction
+):
+    u, d = _barrel_pairs()
+    src, dst = (u, d) if direction == "distortion" else (d, u)
+    outer = ld.fit(family, src, dst, order=order, direction=direction)
+    contained = ld.fit(inner, src, dst, order=inner_order, direction=direction)
+    exact = family in fit_module.LINEAR
+    slack = LINEAR_ROUNDOFF_REL * contained.mean_error if exact else 0.0
+    assert outer.mean_error <= contained.mean_error + slack
+
+
+@pytest.mark.parametrize(
+    ("family", "order", "inner", "inner_order"),
+    [("mallon5", None, "mallon4", None), ("radial", 3, "radial", 2), ("division", 2, "ma7", None)],
+)
+def test_nesting_holds_with_an_unknown_centre(family, order, inner, inner_order):
+    u, d = _barrel_pairs(center=(0.03, -0.02))
+    kw = {"direction": "correction", "center": "fit", "center_init": (0.0, 0.0)}
+    outer = ld.fit(family, d, u, order=order, **kw)
+    contained = ld.fit(inner, d, u, order=inner_order, **kw)
+    assert outer.mean_error <= contained.mean_error
+
+
+def test_the_nesting_table_has_no_cycle():
+    # Each fit solves what it contains first: a cycle would recurse forever.
+    seen: dict[tuple[str, int], int] = {}
+
+    def depth(family, order, stack=()):
+        key = (family, order)
+        assert key not in stack, f"cycle through {key}"
+        if key not in seen:
+            inner = fit_module._contained(family, order)
+            seen[key] = 1 + max((depth(f, o, (*stack, key)) for f, o, _ in inner), default=0)
+        return seen[key]
+
+    for family in ld.models():
+        depth(family, 0 if fit_module._orders(family, None) == [0] else 6)
+
+
+def test_embeddings_reproduce_the_contained_model():
+    # Each embedding maps the contained model's parameters to the same function.
+    rng = np.random.default_rng(8)
+    x = rng.uniform(-0.5, 0.5, (50, 2))
+    for family, order, inner, inner_order in _nestings():
+        n_inner = fit_module.n_params(inner, inner_order or 0)
+        theta = rng.uniform(-0.05, 0.05, n_inner)
+        if inner in ("radial", "division"):
+            theta[0] = 1.0
+        if inner == "fov":
+            theta[:2] = [1.0, 0.5]
+        if inner == "polynomial":
+            theta = fit_module._identity("polynomial", inner_order, 1.0) + theta
+        embed = next(e for f, o, e in fit_module._contained(family, order or 0) if f == inner)
+        a = fit_module._build(inner, theta, "distortion", None).direct(x)
+        b = fit_module._build(family, embed(theta), "distortion", None).direct(x)
+        np.testing.assert_allclose(b, a, rtol=0, atol=1e-14, err_msg=f"{inner} in {family}")
+
+
+# ----------------------------------------------------------------- underdetermined
+
+
+@pytest.mark.parametrize(
+    ("family", "order", "n_points", "message"),
+    [
+        # 3 points, 6 equations, 12 unknowns
+        ("polynomial", 2, 3, r"polynomial of order 2 has 12 unknowns .* give 6 equations"),
+        ("radial", 4, 2, r"radial of order 4 has 5 unknowns .* give 4 equations"),
+        ("mallon5", None, 2, r"mallon5 has 6 unknowns .* give 4 equations"),
+    ],
+)
+def test_fewer_equations_than_unknowns_is_an_error(family, order, n_points, message):
+    rng = np.random.default_rng(2)
+    x = rng.uniform(-0.5, 0.5, (n_points, 2))
+    with pytest.raises(ValueError, match=message):
+        ld.fit(family, x, x * 1.01, order=order)
+
+
+def test_the_centre_and_homography_count_as_unknowns():
+    x = np.random.default_rng(4).uniform(-0.5, 0.5, (4, 2))
+    # 8 equations: radial order 4 alone (5) fits, with its centre (7) too, with a
+    # homography (5 + 8 = 13) not.
+    ld.fit("radial", x, x * 1.01, order=4)
+    ld.fit("radial", x, x * 1.01, order=4, center="fit")
+    with pytest.raises(ValueError, match=r"13 unknowns \(5 parameters \+ 8 for the homography\)"):
+        ld.fit("radial", x, x * 1.01, order=4, homography=True)
+
+
+def test_repeated_points_count_once():
+    x = np.random.default_rng(5).uniform(-0.5, 0.5, (3, 2))
+    many = np.repeat(x, 100, axis=0)  # 300 pairs, 3 distinct points, 6 equations
+    with pytest.raises(ValueError, match=r"300 point pairs give 6 equations .*3 distinct"):
+        ld.fit("polynomial", many, many, order=2)
+
+
+def test_all_points_identical_is_an_error():
+    same = np.tile([[0.25, -0.125]], (40, 1))
+    with pytest.raises(
+        ValueError, match=r"all 40 src points are the same point \(0\.25, -0\.125\)"
+    ):
+        ld.fit("fitzgibbon", same, same * 0.9, direction="correction")
+    with pytest.raises(ValueError, match="same point"):
+        ld.fit("radial", same, same, order=1)
+
+
+def test_exactly_determined_fits_still_run():
+    # As many equations as unknowns is a fit, not an error: ma8's 3 unknowns from 2 points.
+    truth = ld.model("ma8", [1.6457, 1.6115, 0.4054])
+    x = np.array([[0.3, 0.1], [-0.2, 0.4]])
+    res = ld.fit("ma8", x, truth.direct(x))
+    assert res.max_error < 1e-8
+
+
+# ------------------------------------------------------------------------- solver
+
+
+def test_csne_settles_without_qr_below_cond_1e7(monkeypatch):
+    # cond ≈ 1.4e6 after equilibration (the D700's 9-coefficient inverse): three
+    # refinement steps settle, where two did not and QR was run after them for nothing.
+    s = np.linspace(0.0, 1.0, 4000)
+    a = np.column_stack([s**i for i in range(1, 10)])
+    y = a @ np.linspace(1.0, -1.0, 9)
+    calls = []
+    monkeypatch.setattr(scipy.linalg, "lstsq", lambda *a, **k: calls.append(1))
+    x = fit_module._solve(a, y)
+    assert calls == []
+    np.testing.assert_allclose(a @ x, y, rtol=0, atol=1e-12)

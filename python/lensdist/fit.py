@@ -21,7 +21,7 @@ How (docs/fitting.md):
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -224,34 +224,50 @@ def _vandermonde(x: NDArray[np.float64], order: int) -> NDArray[np.float64]:
 #: Corrected semi-normal equations are accepted when their last refinement step moved the
 #: solution by less than this (relative); otherwise QR decides.
 CSNE_ACCEPT = 1e-10
+#: Each refinement step multiplies the error by about cond(A)²·eps: 4e-4 for the D700's
+#: 9-coefficient inverse (cond 1.4e6), which needs three steps where two were allowed, and
+#: 0.02 at cond 1e7, which needs six. Beyond this many QR is cheaper.
+CSNE_MAX_STEPS = 8
+#: A step that shrinks the previous one by less than this factor will not settle within
+#: CSNE_MAX_STEPS: QR takes over at once instead of after the remaining steps.
+CSNE_MIN_CONTRACTION = 0.05
 
 
 def _solve(a: NDArray[np.float64], y: NDArray[np.float64]) -> NDArray[np.float64]:
     """Least squares min |A x − y| with A's columns equilibrated (eq. 11's T₁).
 
     Corrected semi-normal equations (Björck): the Cholesky factor R of the equilibrated
-    AᵀA, then two refinement steps x += R⁻¹R⁻ᵀ Aᵀ(y − A x). Each step gains a factor
-    cond(A)·√eps, so for cond(A) up to ~1e7 (order-20 monomials on an image) the result is
-    as accurate as QR's, at a fifth of the cost (AᵀA is one BLAS-3 call). When Cholesky
-    fails or the refinement has not settled, QR with column pivoting (LAPACK gelsy) solves
-    it instead.
+    AᵀA, then refinement steps x += R⁻¹R⁻ᵀ Aᵀ(y − A x) until a step is below
+    ``CSNE_ACCEPT`` of x. Each step multiplies the error by about cond(A)²·eps, so for
+    cond(A) up to ~1e7 (order-20 monomials on an image) the result is as accurate as QR's,
+    at a fraction of the cost (AᵀA is one BLAS-3 call, a step two passes over A). When
+    Cholesky fails or the steps stop contracting, QR with column pivoting (LAPACK gelsy)
+    solves it instead.
     """
     g = a.T @ a
     norms = np.sqrt(np.diag(g)).copy()
     norms[norms == 0] = 1.0
     gs = g / np.outer(norms, norms)
     an = a / norms
+    settled = False
     try:
         c = scipy.linalg.cho_factor(gs, check_finite=False)
         x = scipy.linalg.cho_solve(c, an.T @ y, check_finite=False)
-        for _ in range(2):
+        previous = float(np.linalg.norm(x))
+        for _ in range(CSNE_MAX_STEPS):
             step = scipy.linalg.cho_solve(c, an.T @ (y - an @ x), check_finite=False)
             x = x + step
-        settled = bool(np.all(np.isfinite(x))) and np.linalg.norm(step) <= CSNE_ACCEPT * max(
-            float(np.linalg.norm(x)), 1e-300
-        )
+            size = float(np.linalg.norm(step))
+            if not np.isfinite(size):
+                break
+            if size <= CSNE_ACCEPT * max(float(np.linalg.norm(x)), 1e-300):
+                settled = True
+                break
+            if size > CSNE_MIN_CONTRACTION * previous:
+                break
+            previous = size
     except np.linalg.LinAlgError:
-        settled = False
+        pass
     if not settled:
         x, *_ = scipy.linalg.lstsq(an, y, lapack_driver="gelsy", check_finite=False)
     out: NDArray[np.float64] = (x.T / norms).T
@@ -517,17 +533,22 @@ def _lm_rational(
 
 
 def _rational_normalized(
-    src: NDArray[np.float64], dst: NDArray[np.float64], order: int
+    src: NDArray[np.float64],
+    dst: NDArray[np.float64],
+    order: int,
+    start: NDArray[np.float64] | None = None,
 ) -> tuple[NDArray[np.float64], int]:
     """The rational fit in coordinates scaled to a mean radius of 1 (the paper's second
     normalization, Sec. 3.1): in pixels its high-order terms would span 10^±300 and the
     normal matrix would underflow. The model is homogeneous, so the result converts back
-    exactly: a coefficient of degree d is multiplied by α^(1−d) in A and B, α^(−d) in C."""
+    exactly: a coefficient of degree d is multiplied by α^(1−d) in A and B, α^(−d) in C.
+    ``start`` (in the caller's units, C's constant 1) replaces the lifted linear start."""
     alpha = float(np.mean(np.hypot(*src.T))) or 1.0
     u, w = src / alpha, dst / alpha
-    theta, evals = _lm_rational(_lifted_rational(order, u, w), u, w, order)
     deg = np.array([i + j for i, j in _exponents(order)], dtype=float)
     scale = np.concatenate([alpha ** (1 - deg), alpha ** (1 - deg), alpha ** (-deg)])
+    theta0 = _lifted_rational(order, u, w) if start is None else start / scale
+    theta, evals = _lm_rational(theta0, u, w, order)
     return theta * scale, evals
 
 
@@ -594,58 +615,327 @@ def _fit(
     if c0 is not None and len(c0) != 2:
         raise ValueError(f"fit: center must have two values, got {c0}")
     center_t: tuple[float, float] | None = None if c0 is None else (c0[0], c0[1])
-    if fit_center and family in TRANSLATION_INVARIANT:
-        # A shift of the centre only changes these models' coefficients: the centre is
-        # not identifiable, so it stays where it starts (Sec. 3.2) and the fit is linear.
-        fit_center = False
-    # Points relative to a known centre for the linear solves.
-    off = np.zeros(2) if center_t is None else np.asarray(center_t)
-    scale = float(np.mean(np.hypot(*(s - off).T))) or 1.0
-    linear = family in LINEAR and not homography
-    h0 = np.array([1.0, 0, 0, 0, 1.0, 0, 0, 0]) if homography else None
-    evals = 0
-    theta: NDArray[np.float64] | None = None
-    h = None
-    if linear or family == "rational":
-        # A linear solve needs no lower-order start; the rational model starts from its
-        # lifted linear solution at the target order (Sec. 3.1).
-        orders = orders[-1:]
-    for o in orders:
-        if linear:
-            theta = _linear(family, o, s - off, d - off, direction)
-            if fit_center:
-                theta, center_t, h, ne = _lm(family, theta, s, d, direction, center_t, True, None)
-                evals += ne
-            continue
-        if family == "rational":
-            start = _lifted_rational(o, s - off, d - off)
-            fixed = [len(start) - 1]
-            if not fit_center and not homography:
-                theta, ne = _rational_normalized(s - off, d - off, o)
-                evals += ne
-                continue
-        else:
-            start = _identity(family, o, scale) if theta is None else _pad(family, theta, o)
-            if theta is None:
-                alg = _algebraic_start(family, o, s - off, d - off)
-                start = start if alg is None else alg
-            fixed = []
-        theta, center_t, h, ne = _lm(
-            family, start, s, d, direction, center_t, fit_center, h0 if h is None else h, fixed
-        )
-        evals += ne
-    assert theta is not None
-    m = _build(family, theta, direction, center_t)
+    prob = _Problem(s, d, direction, center_t, fit_center, homography)
+    _check_determined(prob, family, orders[-1])
+    sol = _solve_family(prob, family, orders[-1])
+    m = _build(family, sol.theta, direction, sol.center)
     y = m.direct(s, threads=_threads(len(s)))
-    if h is not None:
-        y = _homography_apply(h, y)
+    if sol.h is not None:
+        y = _homography_apply(sol.h, y)
     res = np.hypot(*(y - d).T)
-    hm = None if h is None else np.append(h, 1.0).reshape(3, 3)
+    hm = None if sol.h is None else np.append(sol.h, 1.0).reshape(3, 3)
     return FitResult(
         model=m,
         mean_error=float(math.sqrt(np.mean(res**2))),
         max_error=float(res.max()),
         residuals=res,
         homography=hm,
-        evaluations=evals,
+        evaluations=prob.evaluations,
     )
+
+
+@dataclass
+class _Problem:
+    """What a fit and the fits of the families it contains share: the points, the
+    direction, the centre (fixed, or where its estimate starts) and the homography
+    option; ``memo`` holds each (family, order) solved once."""
+
+    s: NDArray[np.float64]
+    d: NDArray[np.float64]
+    direction: str
+    center0: tuple[float, float] | None
+    fit_center: bool
+    homography: bool
+    memo: dict[tuple[str, int], _Solution] = field(default_factory=dict)
+    evaluations: int = 0
+
+    def centre_fitted(self, family: str) -> bool:
+        # A shift of the centre only changes these models' coefficients: the centre is
+        # not identifiable, so it stays where it starts (Sec. 3.2).
+        return self.fit_center and family not in TRANSLATION_INVARIANT
+
+    def exact(self, family: str) -> bool:
+        """Whether ``family``'s fit is one linear least-squares solve, hence the global
+        minimum: nothing it contains can fit better."""
+        return family in LINEAR and not self.homography and not self.centre_fitted(family)
+
+    @property
+    def offset(self) -> NDArray[np.float64]:
+        return np.zeros(2) if self.center0 is None else np.asarray(self.center0)
+
+
+@dataclass(frozen=True)
+class _Solution:
+    theta: NDArray[np.float64]
+    center: tuple[float, float] | None
+    h: NDArray[np.float64] | None
+    #: Σ D_i² (eq. 9), inf where the model cannot be built or maps a point to NaN.
+    cost: float
+
+
+def _solution(
+    prob: _Problem,
+    family: str,
+    theta: NDArray[np.float64],
+    center: tuple[float, float] | None,
+    h: NDArray[np.float64] | None,
+) -> _Solution:
+    try:
+        m = _build(family, theta, prob.direction, center)
+    except ValueError:
+        return _Solution(theta, center, h, math.inf)
+    y = m.direct(prob.s, threads=_threads(len(prob.s)))
+    if h is not None:
+        y = _homography_apply(h, y)
+    cost = float(np.sum((y - prob.d) ** 2))
+    return _Solution(theta, center, h, cost if math.isfinite(cost) else math.inf)
+
+
+def _check_determined(prob: _Problem, family: str, order: int) -> None:
+    """A fit with fewer equations than unknowns has infinitely many exact solutions: any
+    one returned would look perfect (D̄ ≈ 1e-17) and mean nothing."""
+    n_theta = n_params(family, order) - (1 if family == "rational" else 0)  # C's constant
+    parts = [f"{n_theta} parameters"]
+    unknowns = n_theta
+    if prob.centre_fitted(family):
+        parts.append("2 for the centre")
+        unknowns += 2
+    if prob.homography:
+        parts.append("8 for the homography")
+        unknowns += 8
+    what = family if family not in DEFAULT_ORDER else f"{family} of order {order}"
+    counted = f"{unknowns} unknowns" + (f" ({' + '.join(parts)})" if len(parts) > 1 else "")
+    # + 0.0 turns −0.0 into 0.0, which np.unique would otherwise keep apart.
+    distinct = len(np.unique(prob.s + 0.0, axis=0))
+    m = len(prob.s)
+    if distinct == 1:
+        x, y = prob.s[0]
+        raise ValueError(
+            f"fit: all {m} src points are the same point ({x:.6g}, {y:.6g}): they give 2 "
+            f"equations for the {counted} of {what}, and a fit needs points that differ"
+        )
+    if 2 * distinct < unknowns:
+        raise ValueError(
+            f"fit: {what} has {counted} but the {m} point pairs give {2 * distinct} "
+            f"equations (2 per distinct src point, {distinct} distinct); give at least "
+            f"{math.ceil(unknowns / 2)} distinct points"
+        )
+
+
+Embed = Callable[[NDArray[np.float64]], NDArray[np.float64]]
+
+
+def _at(n: int, values: dict[int, float]) -> NDArray[np.float64]:
+    out = np.zeros(n)
+    for i, v in values.items():
+        out[i] = v
+    return out
+
+
+def _contained(family: str, order: int) -> list[tuple[str, int, Embed]]:
+    """The fits a fit of ``family`` at ``order`` must never lose to: the families whose
+    formula is a special case of its own, each with the map of their parameters into its
+    own (order 0 for a family with a fixed set). Only the direct containments are listed;
+    the rest follow, since each contained fit enforces its own (docs/fitting.md#nesting).
+    """
+    n = n_params(family, order)
+    out: list[tuple[str, int, Embed]] = []
+    if family in DEFAULT_ORDER and family != "rational" and order > 1:
+        # The same family one order lower, its new terms zero. Not for the rational model:
+        # each of its orders is a full nonlinear fit of its own.
+        out.append((family, order - 1, lambda t: _pad(family, t, order)))
+    if family == "rational":
+        # C = 1 (its constant is the last monomial).
+        t = len(_exponents(order))
+        out.append(("polynomial", order, lambda a: np.concatenate([a, _at(t, {t - 1: 1.0})])))
+    elif family == "radial":
+        # Ma et al.'s polynomials in r: 1 + k r, 1 + k1 r + k2 r², 1 + k1 r² + k2 r⁴.
+        if order == 1:
+            out.append(("ma1", 0, lambda k: _at(n, {0: 1.0, 1: k[0]})))
+        if order == 2:
+            out.append(("ma3", 0, lambda k: _at(n, {0: 1.0, 1: k[0], 2: k[1]})))
+        if order == 4:
+            out.append(("ma0", 0, lambda k: _at(n, {0: 1.0, 2: k[0], 4: k[1]})))
+    elif family == "division":
+        # r / (1 + k r) and r / (1 + k1 r + k2 r²); Fitzgibbon's and ma5 through ma7.
+        if order == 1:
+            out.append(("ma4", 0, lambda k: _at(n, {0: 1.0, 1: k[0]})))
+        if order == 2:
+            out.append(("ma7", 0, lambda k: _at(n, {0: 1.0, 1: k[0], 2: k[1]})))
+    elif family == "brown":
+        # Brown's θ is k…, p1, p2: Ma's 1 + k r² and 1 + k1 r² + k2 r⁴ without decentering.
+        if order == 1:
+            out.append(("ma2", 0, lambda k: _at(n, {0: k[0]})))
+        if order == 2:
+            out.append(("ma0", 0, lambda k: _at(n, {0: k[0], 1: k[1]})))
+    else:
+        out += _FIXED_CONTAINED.get(family, [])
+    return out
+
+
+#: Direct containments among the fixed families (Ma et al.'s Table II; Mallon & Whelan's
+#: eqs. 2–5, where δ = (a1 s + a2 s² + a3 s³ + a4 s⁴) / (1 + 4 a5 s + 6 a6 s²), s = r²).
+_FIXED_CONTAINED: dict[str, list[tuple[str, int, Embed]]] = {
+    "ma0": [("ma2", 0, lambda k: np.array([k[0], 0.0]))],
+    "ma3": [
+        ("ma1", 0, lambda k: np.array([k[0], 0.0])),
+        ("ma2", 0, lambda k: np.array([0.0, k[0]])),
+    ],
+    # (1 + k1 r) / (1 + k2 r²)
+    "ma6": [
+        ("ma1", 0, lambda k: np.array([k[0], 0.0])),
+        ("ma5", 0, lambda k: np.array([0.0, k[0]])),
+    ],
+    # 1 / (1 + k1 r + k2 r²); Fitzgibbon's 1 / (1 + λ r²) is ma5's formula.
+    "ma7": [
+        ("ma4", 0, lambda k: np.array([k[0], 0.0])),
+        ("ma5", 0, lambda k: np.array([0.0, k[0]])),
+        ("fitzgibbon", 0, lambda k: np.array([0.0, k[0]])),
+    ],
+    # (1 + k1 r) / (1 + k2 r + k3 r²)
+    "ma8": [
+        ("ma6", 0, lambda k: np.array([k[0], 0.0, k[1]])),
+        ("ma7", 0, lambda k: np.array([0.0, k[0], k[1]])),
+    ],
+    # (1 + k1 r²) / (1 + k2 r + k3 r²)
+    "ma9": [
+        ("ma2", 0, lambda k: np.array([k[0], 0.0, 0.0])),
+        ("ma7", 0, lambda k: np.array([0.0, k[0], k[1]])),
+    ],
+    "mallon5": [
+        # eq. 4: δ = (k1 s + k2 s²) / (1 + 4 k1 s + 6 k2 s²)
+        ("mallon4", 0, lambda k: np.array([k[0], k[1], 0.0, 0.0, k[0], k[1]])),
+        # eq. 3: numerator k1 s + (k2 + k1²) s² + 2 k1 k2 s³ + k2² s⁴, eq. 4's denominator
+        (
+            "mallon3",
+            0,
+            lambda k: np.array([k[0], k[1] + k[0] ** 2, 2 * k[0] * k[1], k[1] ** 2, k[0], k[1]]),
+        ),
+        # eq. 2: δ = k1 s + k2 s², denominator 1
+        ("mallon2", 0, lambda k: np.array([k[0], k[1], 0.0, 0.0, 0.0, 0.0])),
+        # Fitzgibbon: p / (1 + λ s) = p (1 − λ s / (1 + λ s))
+        ("fitzgibbon", 0, lambda k: np.array([k[0], 0.0, 0.0, 0.0, k[0] / 4, 0.0])),
+    ],
+}
+
+
+def _solve_family(prob: _Problem, family: str, order: int) -> _Solution:
+    """The fit of ``family`` at ``order``: its own, then from each family it contains
+    whenever that one fits better, keeping the best (a nested family never fits worse
+    than one it contains)."""
+    key = (family, order)
+    if key in prob.memo:
+        return prob.memo[key]
+    best = _own(prob, family, order)
+    if not prob.exact(family):
+        for inner, inner_order, embed in _contained(family, order):
+            sub = _solve_family(prob, inner, inner_order)
+            if not sub.cost < best.cost:
+                continue
+            embedded = _solution(prob, family, embed(sub.theta), sub.center, sub.h)
+            refined = _refine(prob, family, order, embedded)
+            best = min((best, embedded, refined), key=lambda x: x.cost)
+    prob.memo[key] = best
+    return best
+
+
+def _own(prob: _Problem, family: str, order: int) -> _Solution:
+    """The family's own fit, from its own start."""
+    s, d, off = prob.s, prob.d, prob.offset
+    fit_c = prob.centre_fitted(family)
+    h0 = np.array([1.0, 0, 0, 0, 1.0, 0, 0, 0]) if prob.homography else None
+    if family in LINEAR and not prob.homography:
+        theta = _linear(family, order, s - off, d - off, prob.direction)
+        c = prob.center0
+        if fit_c:
+            theta, c, _, ne = _lm(family, theta, s, d, prob.direction, c, True, None)
+            prob.evaluations += ne
+        return _solution(prob, family, theta, c, None)
+    if family == "rational":
+        # Its lifted linear solution at the target order (Sec. 3.1).
+        if not prob.homography:
+            theta, ne = _rational_normalized(s - off, d - off, order)
+            prob.evaluations += ne
+            return _solution(prob, family, theta, prob.center0, None)
+        start = _lifted_rational(order, s - off, d - off)
+        theta, c, h, ne = _lm(
+            family, start, s, d, prob.direction, prob.center0, False, h0, [len(start) - 1]
+        )
+        prob.evaluations += ne
+        return _solution(prob, family, theta, c, h)
+    if family in DEFAULT_ORDER and order > 1:
+        # Incremental LM: the order below's solution with its new terms zero.
+        prev = _solve_family(prob, family, order - 1)
+        start, c, h = _pad(family, prev.theta, order), prev.center, prev.h
+        if family == "fov" and h is None:
+            start = _fov_start(prob, start, c)
+    else:
+        # From the identity and, where the family has one, from its algebraic start: the
+        # algebraic error's minimum is not the geometric one's, and on noisy Mallon data
+        # LM from either ends in the better minimum at some levels and not at others.
+        scale = float(np.mean(np.hypot(*(s - off).T))) or 1.0
+        alg = _algebraic_start(family, order, s - off, d - off)
+        starts = [_identity(family, order, scale)] + ([] if alg is None else [alg])
+        best: _Solution | None = None
+        for start in starts:
+            theta, c, h, ne = _lm(family, start, s, d, prob.direction, prob.center0, fit_c, h0)
+            prob.evaluations += ne
+            sol = _solution(prob, family, theta, c, h)
+            best = sol if best is None or sol.cost < best.cost else best
+        assert best is not None
+        return best
+    theta, c, h, ne = _lm(family, start, s, d, prob.direction, c, fit_c, h)
+    prob.evaluations += ne
+    return _solution(prob, family, theta, c, h)
+
+
+def _fov_start(
+    prob: _Problem, theta: NDArray[np.float64], center: tuple[float, float] | None
+) -> NDArray[np.float64]:
+    """The FOV model is linear in every parameter but ω (k0, k2…kn): at the order
+    below's ω, the exact least-squares values of the others. From the padded solution
+    alone LM can stall: near ω = 0, where the model is even in ω and its ω column of J
+    nearly vanishes, MINPACK's column scaling makes every ω step huge, each one is
+    rejected, and which order-n fit comes out depends on the last bits of the input."""
+    off = np.zeros(2) if center is None else np.asarray(center)
+    src, dst = prob.s - off, prob.d - off
+    base = np.zeros_like(theta)
+    base[1] = theta[1]
+    try:
+        m = _build("fov", base, prob.direction, None)
+    except ValueError:
+        return theta
+    nt = _threads(len(src))
+    a = m.jacobian(src, wrt="params", threads=nt)
+    b = m.direct(src, threads=nt)
+    cols = [i for i in range(len(theta)) if i != 1]
+    rows = np.concatenate([a[:, 0, cols], a[:, 1, cols]])
+    rhs = np.concatenate([dst[:, 0] - b[:, 0], dst[:, 1] - b[:, 1]])
+    if not (np.all(np.isfinite(rows)) and np.all(np.isfinite(rhs))):
+        return theta
+    out = base.copy()
+    out[cols] = _solve(rows, rhs)
+    return out
+
+
+def _refine(prob: _Problem, family: str, order: int, start: _Solution) -> _Solution:
+    """LM of ``family`` from ``start`` (an embedded contained fit)."""
+    s, d, off = prob.s, prob.d, prob.offset
+    if family == "rational" and not prob.homography:
+        theta, ne = _rational_normalized(s - off, d - off, order, start.theta)
+        prob.evaluations += ne
+        return _solution(prob, family, theta, prob.center0, None)
+    fixed = [len(start.theta) - 1] if family == "rational" else []
+    theta, c, h, ne = _lm(
+        family,
+        start.theta,
+        s,
+        d,
+        prob.direction,
+        start.center,
+        prob.centre_fitted(family),
+        start.h,
+        fixed,
+    )
+    prob.evaluations += ne
+    return _solution(prob, family, theta, c, h)

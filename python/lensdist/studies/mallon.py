@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import csv
 import io
+from collections.abc import Iterator
 from dataclasses import dataclass
 
 import numpy as np
@@ -51,20 +52,31 @@ def grid() -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
     return pts, perimeter
 
 
-def run(noise: bool = False) -> list[Row]:
-    pts, perimeter = grid()
+def levels(
+    noise: bool = False,
+) -> Iterator[tuple[float, float, NDArray[np.float64], NDArray[np.float64]]]:
+    """Each level's (k1, k2, distorted points, the points the fit sees): Fig. 1's, or
+    with ``noise`` Fig. 2's barrel levels with the noise added (one seeded draw per
+    level, in order)."""
+    pts, _ = grid()
     rng = np.random.default_rng(SEED)
     sigma = NOISE_PX / IMAGE_WIDTH_PX if noise else 0.0
-    levels = LEVELS[LEVELS < 0] if noise else LEVELS
-    rows = []
-    for k1 in levels:
+    for k1 in LEVELS[LEVELS < 0] if noise else LEVELS:
         k2 = k1 / 2
         d = Brown(k=[k1, k2]).distort(pts)
         d_obs = d + rng.normal(0.0, sigma, d.shape) if sigma else d
+        yield float(k1), float(k2), d, d_obs
+
+
+def run(noise: bool = False) -> list[Row]:
+    pts, perimeter = grid()
+    sigma = NOISE_PX / IMAGE_WIDTH_PX if noise else 0.0
+    rows = []
+    for k1, k2, d, d_obs in levels(noise):
         for label, family in MODELS.items():
             res = fit(family, d_obs, pts, direction="correction")
             err = np.hypot(*(res.model.undistort(d) - pts).T)
-            rows.append(Row(float(k1), float(k2), sigma, label, float(err[perimeter].mean())))
+            rows.append(Row(k1, k2, sigma, label, float(err[perimeter].mean())))
     return rows
 
 
