@@ -4,12 +4,18 @@
 from __future__ import annotations
 
 import math
+import sys
 
 import numpy as np
 import pytest
+import scipy.linalg
+from threadpoolctl import threadpool_info
 
 import lensdist as ld
 from lensdist.studies import drap
+
+fit_module = sys.modules["lensdist.fit"]
+inverse_fit_module = sys.modules["lensdist.inverse_fit"]
 
 D700_FRAME = drap.d700_frame()  # Sec. 4.2: 36 × 24 mm, pixel 0.008459 mm
 
@@ -156,3 +162,55 @@ def test_bad_input():
     folds = ld.Brown(k=[-0.3])
     with pytest.raises(ValueError, match="fold"):
         ld.fit_inverse(folds, ld.Frame(3, 2), 4)
+
+
+def test_series_report_warns_past_the_radius_of_convergence():
+    # Sec. 5.2: the D700's frame corner (21.63 mm) maps to 22.89 mm in the series' domain,
+    # past its radius of convergence 22.04 mm: the report itself says so, not only the CLI.
+    rep = ld.inverse_report(d700(), ld.series_inverse(d700(), 9), D700_FRAME)
+    assert rep.inverse_input_radius == pytest.approx(22.8875, abs=1e-4)
+    assert rep.convergence_radius == pytest.approx(22.0366, abs=1e-4)
+    assert rep.series_warning() in rep.warnings
+    assert any("radius of convergence" in w for w in rep.warnings)
+    assert rep.as_dict()["warnings"] == list(rep.warnings)
+    # Every order of the series, and the paper's own table (its misprinted b7 included).
+    for n in (1, 4):
+        assert ld.inverse_report(d700(), ld.series_inverse(d700(), n), D700_FRAME).warnings
+    assert ld.inverse_report(d700(), _printed_series(), D700_FRAME).warnings
+
+
+def test_fitted_inverse_reports_no_series_warning():
+    # The fit is not a series: used past the series' radius it is still exact to 1e-5 px.
+    inv, rep = ld.fit_inverse(d700(), D700_FRAME, 9)
+    assert rep.past_convergence and not rep.warnings
+    assert not ld.inverse_report(d700(), inv, D700_FRAME).warnings
+
+
+def test_fit_inverse_runs_on_one_blas_thread(monkeypatch):
+    seen = []
+    solve = inverse_fit_module._solve
+
+    def spy(a, y):
+        seen.extend(p["num_threads"] for p in threadpool_info() if p["user_api"] == "blas")
+        return solve(a, y)
+
+    monkeypatch.setattr(inverse_fit_module, "_solve", spy)
+    ld.fit_inverse(d700(), D700_FRAME, 4)
+    assert seen and set(seen) == {1}
+
+
+def test_nine_coefficients_need_no_qr(monkeypatch):
+    # The D700's 9-coefficient design has cond ≈ 1.4e6 after equilibration: the corrected
+    # semi-normal equations settle in three steps, and QR (what two steps fell back to,
+    # 140 of the solve's 280 ms on one thread) is never run.
+    calls = []
+    lstsq = scipy.linalg.lstsq
+
+    def spy(*a, **k):
+        calls.append(1)
+        return lstsq(*a, **k)
+
+    monkeypatch.setattr(scipy.linalg, "lstsq", spy)
+    _, rep = ld.fit_inverse(d700(), D700_FRAME, 9)
+    assert calls == []
+    assert rep.max_px <= MAX_PX_9_COEFFS

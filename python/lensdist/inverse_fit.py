@@ -11,11 +11,12 @@ approximation under test (docs/inversion.md#frame-optimal).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Literal
 
 import numpy as np
 from numpy.typing import NDArray
+from threadpoolctl import threadpool_limits
 
 from .brown import Brown
 from .fit import _solve
@@ -166,6 +167,29 @@ def _domain(model: Brown, frame: Frame) -> tuple[float, float, list[str]]:
     return reach, conv, warnings
 
 
+#: Relative agreement of an inverse's b1, b2 with the series' that makes it a (truncated)
+#: Drap–Lefèvre series. A series computed elsewhere agrees to round-off; a fitted inverse
+#: used past the series' convergence moves them by far more (the D700's 9-coefficient lsq
+#: fit: b1 by 1.5e-6, b2 by 9e-5 relative), and where it comes closer the series converges
+#: and there is nothing to warn about.
+SERIES_REL = 1e-9
+
+
+def _is_series(model: Brown, inverse: Brown) -> bool:
+    """Whether ``inverse`` is the Drap–Lefèvre series of ``model`` (of any order): its
+    leading coefficients are the series' b1 = −k1, b2 = 3 k1² − k2. Only the leading two
+    are compared, so a table with a misprinted later coefficient (the paper's b7) still
+    counts as the series it was meant to be."""
+    if inverse.p or inverse.s or inverse.tilt or inverse.denominator or not inverse.k:
+        return False
+    if model.p or model.s or model.tilt or model.denominator:
+        return False
+    n = min(2, len(inverse.k))
+    want = inverse_series(model.k, len(inverse.k))[:n]
+    got = np.asarray(inverse.k[:n], dtype=np.float64)
+    return bool(np.all(np.abs(got - want) <= SERIES_REL * np.abs(want)))
+
+
 def inverse_report(
     model: Brown, inverse: Brown, frame: Frame, grid: NDArray[np.float64] | None = None
 ) -> InverseReport:
@@ -187,7 +211,7 @@ def inverse_report(
     if n_failed:
         warnings.append(f"{n_failed} of {len(err)} frame points could not be mapped (NaN)")
     worst = pts[np.flatnonzero(ok)[np.argmax(e)]] if e.size else np.array([np.nan, np.nan])
-    return InverseReport(
+    report = InverseReport(
         mean_px=float(e.mean()) if e.size else math.nan,
         p99_px=float(np.percentile(e, 99)) if e.size else math.nan,
         max_px=float(e.max()) if e.size else math.nan,
@@ -202,6 +226,12 @@ def inverse_report(
         invertible_radius=m.invertible_radius,
         warnings=tuple(warnings),
     )
+    # Past its radius of convergence a series diverges: more terms cannot make it exact,
+    # which the report's reader must hear without asking (a fitted inverse is no series).
+    series = report.series_warning() if _is_series(m, inverse) else None
+    if series is None:
+        return report
+    return replace(report, warnings=(*report.warnings, series))
 
 
 def _design(x: NDArray[np.float64], n_k: int, n_p: int, rho: float) -> NDArray[np.float64]:
@@ -209,13 +239,25 @@ def _design(x: NDArray[np.float64], n_k: int, n_p: int, rho: float) -> NDArray[n
     c_i = b_i ρ^(2i) and ρ² p: rows are x components then y components."""
     u = x / rho
     s = (u * u).sum(axis=1)
-    cols = [np.concatenate([x[:, 0] * s**i, x[:, 1] * s**i]) for i in range(1, n_k + 1)]
+    n = len(x)
+    a = np.empty((2 * n, n_k + n_p), order="F")
+    # Each power of s is the one below times s: one product per column instead of a
+    # power, written in place into contiguous (Fortran-order) columns: 250,000-point
+    # frames, up to 20 columns.
+    power = s.copy()
+    for i in range(n_k):
+        np.multiply(x[:, 0], power, out=a[:n, i])
+        np.multiply(x[:, 1], power, out=a[n:, i])
+        if i + 1 < n_k:
+            power *= s
     if n_p:
         ux, uy = u[:, 0], u[:, 1]
         # OpenCV: dx = 2 p1 x y + p2 (r² + 2x²), dy = p1 (r² + 2y²) + 2 p2 x y
-        cols.append(rho * np.concatenate([2 * ux * uy, s + 2 * uy * uy]))
-        cols.append(rho * np.concatenate([s + 2 * ux * ux, 2 * ux * uy]))
-    return np.column_stack(cols)
+        a[:n, n_k] = rho * 2 * ux * uy
+        a[n:, n_k] = rho * (s + 2 * uy * uy)
+        a[:n, n_k + 1] = rho * (s + 2 * ux * ux)
+        a[n:, n_k + 1] = rho * 2 * ux * uy
+    return a
 
 
 def _to_image(
@@ -257,6 +299,20 @@ def fit_inverse(
     only, so it is a linear program over radii from the centre to the farthest corner; with
     decentering, Lawson's reweighted least squares over the grid.
     """
+    # As in ld.fit: the matrices are tall and thin (2 × 250,000 × ≤ 20), where one BLAS
+    # thread is fastest and NumPy's and SciPy's OpenBLAS pools otherwise contend on few
+    # cores.
+    with threadpool_limits(limits=1, user_api="blas"):
+        return _fit_inverse(model, frame, n_coeffs, criterion, grid)
+
+
+def _fit_inverse(
+    model: Brown,
+    frame: Frame,
+    n_coeffs: int,
+    criterion: Literal["lsq", "minimax"],
+    grid: NDArray[np.float64] | None,
+) -> tuple[Brown, InverseReport]:
     m = _check_model(model, "fit_inverse")
     if not isinstance(frame, Frame):
         raise TypeError(f"fit_inverse: frame: expected an ld.Frame, got {type(frame).__name__}")
