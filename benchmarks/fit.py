@@ -39,9 +39,8 @@ def main(repeat: int) -> None:
         f"{os.cpu_count()} cores, lensdist {ld.__version__}, NumPy {np.__version__}, "
         f"{platform.processor() or platform.machine()}"
     )
-    u = grompone.grid()
+    u, d = grompone.pairs("R4", 2)
     c = grompone.CENTER
-    d = grompone.distorted("R4", u, 2)
     t_ld, res = best_of(
         lambda: ld.fit("polynomial", d, u, order=15, direction="correction", center=c), repeat
     )

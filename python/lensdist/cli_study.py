@@ -112,6 +112,7 @@ def run(a: argparse.Namespace) -> int:
             if a.format == "csv"
             else grompone.to_markdown(cells, a.table) + "\n",
         )
+        print(grompone.timing(cells), file=sys.stderr)
         return 0
     from .studies import drap
 

@@ -318,12 +318,24 @@ def run(n_loops: int = 10_000) -> list[Row]:
     ]
 
 
-def _fmt(v: float | None) -> str:
+#: Significant digits in the markdown: the inverse coefficients come from exact integer
+#: formulas and are compared with the paper's printed digits; every other number of ours is
+#: a measurement (residuals, round-off) whose last digits follow the platform's BLAS and
+#: SIMD paths, so four are shown (the CSV keeps them all).
+COEFFICIENT_DIGITS = 10
+MEASURED_DIGITS = 4
+
+
+def _fmt(v: float | None, digits: int = COEFFICIENT_DIGITS) -> str:
     if v is None:
         return ""
     if v == 0 or (abs(v) >= 1e-3 and abs(v) < 1e6 and float(v).is_integer()):
         return f"{v:g}"
-    return f"{v:.10g}" if math.isfinite(v) else str(v)
+    return f"{v:.{digits}g}" if math.isfinite(v) else str(v)
+
+
+def _is_coefficient(r: Row) -> bool:
+    return r.quantity[:1] == "b" and r.quantity[1:].isdigit()
 
 
 def to_markdown(rows: list[Row]) -> str:
@@ -339,7 +351,8 @@ def to_markdown(rows: list[Row]) -> str:
                 "| quantity | ours | paper | note |",
                 "|---|---|---|---|",
             ]
-        out.append(f"| {r.quantity} | {_fmt(r.ours)} | {_fmt(r.paper)} | {r.note} |")
+        ours = _fmt(r.ours, COEFFICIENT_DIGITS if _is_coefficient(r) else MEASURED_DIGITS)
+        out.append(f"| {r.quantity} | {ours} | {_fmt(r.paper)} | {r.note} |")
     return "\n".join(out[1:])
 
 

@@ -4,7 +4,14 @@ lens distortion models": Tables 2, 3 and 4 reproduced cell by cell.
 Each distortion of Table 1 is generated on M = 5104 regularly spaced points of a
 1761 × 1174 image with the centre of distortion at (880.5, 587), then corrected by every
 model and order of the paper's rows (``ld.fit`` with ``direction="correction"``); each
-cell is D̄ / D∞ (eqs. 15–16) in pixels.
+cell is D̄ / D∞ (eqs. 15–16, measured on the undistorted points, eq. 9) in pixels.
+
+Which points lie on the regular grid is read from Table 1's radii (undistorted →
+distorted): for the radial, division and FOV distortions the distorted radius is the
+image's (1084 → 1050, 991.6 → 1050, …, 501.4 → 1050), so the *distorted* points fill the
+image and the undistorted ones are their exact preimages; for the polynomials the
+undistorted radius is the image's (1050 → 1064, 1050 → 1075), so the undistorted points
+fill it (see ``pairs`` and docs/studies.md#which-points-fill-the-image).
 
 Table 1's OCR is damaged; what we read it as is written beside each entry of
 ``DISTORTIONS`` and in docs/studies.md#grompone-von-gioi-et-al.
@@ -157,7 +164,7 @@ def _parse(text: str) -> list[list[tuple[float, float]]]:
 
 
 def grid() -> NDArray[np.float64]:
-    """The 5104 undistorted points."""
+    """The 5104 regularly spaced points spanning the image."""
     x = np.linspace(0.0, IMAGE[0] - 1.0, GRID[0])
     y = np.linspace(0.0, IMAGE[1] - 1.0, GRID[1])
     return np.stack(np.meshgrid(x, y), axis=-1).reshape(-1, 2)
@@ -173,12 +180,64 @@ def tangential(u: NDArray[np.float64]) -> NDArray[np.float64]:
     return np.column_stack([dx, dy])
 
 
+def _tangential_jacobian(u: NDArray[np.float64]) -> NDArray[np.float64]:
+    x, y = (u - CENTER).T
+    p1, p2, s1, s2 = (TANGENTIAL[k] for k in ("p1", "p2", "s1", "s2"))
+    j = np.empty((len(u), 2, 2))
+    j[:, 0, 0] = 6 * p1 * x + 2 * p2 * y + 2 * s1 * x
+    j[:, 0, 1] = 2 * p1 * y + 2 * p2 * x + 2 * s1 * y
+    j[:, 1, 0] = 2 * p2 * x + 2 * p1 * y + 2 * s2 * x
+    j[:, 1, 1] = 6 * p2 * y + 2 * p1 * x + 2 * s2 * y
+    return j
+
+
 def distorted(name: str, u: NDArray[np.float64], table: int) -> NDArray[np.float64]:
+    """The distortion ``name`` (with Sec. 3.4's tangential part in Table 4) applied to
+    undistorted points ``u``."""
     family, params = DISTORTIONS[name]
     d: NDArray[np.float64] = model(family, params, direction="distortion", center=CENTER).distort(u)
     if table == 4:
         d = d + tangential(u)
     return d
+
+
+#: Table 1's distortions whose distorted points fill the image (the radial ones: their
+#: radii end at the image's 1050 px); the polynomial and rational ones start from it.
+FILLS_DISTORTED = frozenset({"R2", "R4", "D2", "D4", "F3"})
+#: Newton steps that invert a distortion with its tangential part (Table 4): from the
+#: radial part's exact inverse, the tangential part (≤ 5 px) converges quadratically.
+NEWTON_STEPS = 8
+#: Where the preimages of the distorted grid count as exact: 1e-12 relative of the image.
+NEWTON_TOL_PX = 1e-9
+
+
+def undistorted(name: str, d: NDArray[np.float64], table: int) -> NDArray[np.float64]:
+    """The exact preimages of distorted points ``d`` under the distortion ``name``
+    (Table 4: with its tangential part, by Newton from the radial part's inverse)."""
+    family, params = DISTORTIONS[name]
+    m = model(family, params, direction="distortion", center=CENTER)
+    u: NDArray[np.float64] = m.undistort(d)
+    if table != 4:
+        return u
+    for _ in range(NEWTON_STEPS):
+        f = m.distort(u) + tangential(u) - d
+        if np.max(np.abs(f)) < NEWTON_TOL_PX:
+            return u
+        j = m.jacobian(u, wrt="point") + _tangential_jacobian(u)
+        u = u - np.linalg.solve(j, f[:, :, None])[:, :, 0]
+    raise RuntimeError(
+        f"grompone: the Table 4 distortion {name} did not invert"
+    )  # pragma: no cover
+
+
+def pairs(name: str, table: int) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """The (undistorted, distorted) points of the distortion ``name`` in ``table``: the
+    grid is the distorted points for the radial distortions, the undistorted ones for the
+    polynomial and rational ones (``FILLS_DISTORTED``)."""
+    g = grid()
+    if name in FILLS_DISTORTED:
+        return undistorted(name, g, table), g
+    return g, distorted(name, g, table)
 
 
 @dataclass(frozen=True)
@@ -205,10 +264,9 @@ def run(table: int) -> list[Cell]:
     if table not in PAPER:
         raise ValueError(f"grompone: table must be 2, 3 or 4, got {table}")
     paper = _parse(PAPER[table])
-    u = grid()
     cells = []
     for name in COLUMNS:
-        d = distorted(name, u, table)
+        u, d = pairs(name, table)
         dist_family, dist_order = re.match(r"([A-Za-z]+)(\d+)", name).groups()  # type: ignore[union-attr]
         for row, (label, family, order) in enumerate(CORRECTIONS):
             t0 = time.perf_counter()
@@ -242,8 +300,24 @@ def run(table: int) -> list[Cell]:
     return cells
 
 
+#: D̄ and D∞ below this are round-off of kilopixel coordinates (≈ 1e-13 relative, where
+#: the order-10 rational and order-15 polynomial fits of the polynomial and rational
+#: distortions end): their digits change with the last bit of the input and the platform's
+#: BLAS (2e-13 ↔ 5e-13 measured), so the table shows them as "<1e-10".
+ROUNDOFF_PX = 1e-10
+
+
 def _e(v: float) -> str:
-    return "—" if math.isnan(v) else f"{v:.0e}".replace("e-0", "e-").replace("e+0", "e+")
+    if math.isnan(v):
+        return "—"
+    if v < ROUNDOFF_PX:
+        return "<" + _e(ROUNDOFF_PX)
+    return f"{v:.0e}".replace("e-0", "e-").replace("e+0", "e+")
+
+
+def timing(cells: list[Cell]) -> str:
+    """How long the table's fits took (not part of the table: it changes every run)."""
+    return f"({len(cells)} fits in {sum(c.seconds for c in cells):.1f} s)"
 
 
 def to_markdown(cells: list[Cell], table: int) -> str:
@@ -274,41 +348,39 @@ def to_markdown(cells: list[Cell], table: int) -> str:
             f"- {c.correction} {c.correction_order}° on {c.distortion} {c.distortion_order}°: "
             f"ours {_e(c.mean_px)}, paper {_e(c.paper_mean_px)} — {reason(c, table)}"
         )
-    total = sum(c.seconds for c in cells)
-    out += ["", f"({len(cells)} fits in {total:.1f} s)"]
     return "\n".join(out)
 
 
+#: Why a cell may differ from the paper's by more than FACTOR, from what the paper says of
+#: its own method (docs/studies.md#grompone-differences). A cell that differs for none of
+#: these reasons is reported as UNEXPLAINED, and the tests fail on it.
+RATIONAL_LOWER = (
+    "ours lower: the paper's incremental LM stalls in local minima for the rational model "
+    "(Secs. 3.3, 3.4; in Table 3 it fails outright); ours starts from the lifted linear "
+    "solution at the full order, and from the polynomial fit it contains"
+)
+POLYNOMIAL_LOWER = (
+    "ours lower: solved by QR-accurate least squares, not the normal equations (eq. 10) "
+    "whose squared condition number limits high orders; both are near round-off"
+)
+CENTRE_LOWER = (
+    "ours lower: our LM recovers the centre from the (50, 50) px offset; the paper's FOV "
+    "fits do not (Sec. 3.2: 'a bad initialization of the distortion center degraded the "
+    "correction performance'), nor its division fit of the FOV distortion"
+)
+UNEXPLAINED = "unexplained"
+
+
 def reason(c: Cell, table: int) -> str:
-    """Why a cell differs, from what the paper says of its own method and from our reading
-    of its damaged Table 1 (docs/studies.md#grompone-von-gioi-et-al)."""
+    """Why a cell differs (one of the constants above)."""
     lower = c.mean_px < c.paper_mean_px
-    if c.distortion == "F":
-        return (
-            "the FOV distortion: the only reading of Table 1's damaged FOV entry that gives its "
-            "501.4 → 1050 px radii doubles the image, far stronger than what the paper's F3 "
-            "column implies; its true parameters are lost to the OCR"
-        )
-    if c.correction == "Ra":
-        if lower:
-            return (
-                "ours lower: the paper's incremental LM stalls in local minima for the rational "
-                "model (Secs. 3.3, 3.4); ours starts from the lifted linear solution at the "
-                "full order"
-            )
-        return "ours higher: LM from the lifted start settles in another local minimum"
+    if c.correction == "Ra" and lower:
+        return RATIONAL_LOWER
     if c.correction == "P" and lower:
-        return (
-            "ours lower: solved by QR-accurate least squares, not the normal equations (eq. 10) "
-            "whose squared condition number limits high orders; both are at round-off scale"
-        )
-    if table == 3:
-        return (
-            "ours lower: our LM recovers the centre from the (50, 50) px offset"
-            if lower
-            else "ours higher: the centre is not recovered from the (50, 50) px offset"
-        )
-    return "ours " + ("lower" if lower else "higher") + ": an optimizer difference"
+        return POLYNOMIAL_LOWER
+    if table == 3 and lower:
+        return CENTRE_LOWER
+    return UNEXPLAINED
 
 
 CSV_COLUMNS = (

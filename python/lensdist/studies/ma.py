@@ -61,6 +61,17 @@ def run() -> list[Row]:
     return rows
 
 
+#: Errors below this (normalized units, points within 0.71 of the centre) are round-off:
+#: model #0 contains the truth and its digits follow the last bits of the input and of
+#: Newton's stopping point (1e-17 ↔ 2e-16 between two builds of the core), so the table
+#: shows them as "<1e-12".
+ROUNDOFF = 1e-12
+
+
+def _fmt(v: float) -> str:
+    return f"<{ROUNDOFF:.0e}" if v < ROUNDOFF else f"{v:.1e}"
+
+
 def to_markdown(rows: list[Row]) -> str:
     out = [
         "| model | "
@@ -73,7 +84,8 @@ def to_markdown(rows: list[Row]) -> str:
         its = 0
         for k in LEVELS:
             r = next(r for r in rows if r.model == name and r.k1 == k)
-            cells.append(f"{r.fit_mean:.1e} / {r.undistort_mean:.1e} / {r.undistort_max:.1e}")
+            errors = (r.fit_mean, r.undistort_mean, r.undistort_max)
+            cells.append(" / ".join(_fmt(v) for v in errors))
             its = max(its, r.iterations)
         out.append(f"| {name} | " + " | ".join(cells) + f" | {its} |")
     return "\n".join(out)
