@@ -1,4 +1,4 @@
-"""Point undistortion: lensdist against OpenCV, in one run.
+"""Point undistortion and distortion: lensdist against OpenCV, in one run.
 
     python benchmarks/points.py [--points 1000000] [--repeat 5] [--simd avx2]
 
@@ -11,6 +11,10 @@ memory-bound floor). The error of each is the round trip |distort(result) − in
 pixels, with lensdist's exact distort (equal to cv2.projectPoints to 1e-12). `--simd`
 caps lensdist's vector instruction set (LENSDIST_SIMD) to measure what a CPU with a
 narrower vector unit gets.
+
+Then small calls (1 and 100 points through `undistort_pixels` against
+cv2.undistortPoints), and the direct map on one thread against a copy of the array and
+cv2.projectPoints, with what `return_info=True` costs for `distort` and `undistort`.
 """
 
 from __future__ import annotations
@@ -68,6 +72,65 @@ def methods(uv, K, Dv, m):
     ]
 
 
+def per_call(fn, calls: int, repeat: int) -> float:
+    """Seconds per call of ``fn``, best of ``repeat`` rounds of ``calls`` calls."""
+    t, _ = best_of(lambda: [fn() for _ in range(calls)], repeat)
+    return t / calls
+
+
+def small_calls(repeat: int) -> None:
+    """One and 100 points per call: the cost of the call itself against OpenCV's."""
+    f, D = CAMERAS["opencv-left-5"]
+    K = np.array([[f, 0, W / 2], [0, f, H / 2], [0, 0, 1.0]])
+    m, Dv = ld.Brown.from_opencv(D), np.array(D)
+    rng = np.random.default_rng(1)
+    print(f"\nsmall calls (opencv-left-5, best of {repeat} rounds)")
+    print(f"{'points':<8}{'lensdist µs':>13}{'cv2 default µs':>16}{'lensdist / cv2':>16}")
+    for n in (1, 100):
+        uv = np.column_stack([rng.uniform(0, W, n), rng.uniform(0, H, n)])
+        src = uv.reshape(-1, 1, 2)
+        calls = 20_000 // n
+        t_ld = per_call(lambda: ld.undistort_pixels(uv, K, m), calls, repeat)  # noqa: B023
+        t_cv = per_call(lambda: cv2.undistortPoints(src, K, Dv, P=K), calls, repeat)  # noqa: B023
+        print(f"{n:<8}{t_ld * 1e6:>13.2f}{t_cv * 1e6:>16.2f}{t_ld / t_cv:>15.2f}×")
+
+
+def distort_and_flags(n: int, repeat: int) -> None:
+    """The direct map against a copy of the same array (the memory floor) and
+    cv2.projectPoints, and what the per-point flags cost, on one thread."""
+    rng = np.random.default_rng(7)
+    rows = []
+    for name, (f, D) in CAMERAS.items():
+        # Ideal points over the camera's 6000×4000 frame, in normalized coordinates.
+        x = np.column_stack([rng.uniform(-W / 2, W / 2, n), rng.uniform(-H / 2, H / 2, n)]) / f
+        m = ld.Brown.from_opencv(D)
+        obj = np.column_stack([x, np.ones(n)])
+        zero = np.zeros(3)
+        Dv = np.array(D)
+        d = m.distort(x)
+        t_copy, _ = best_of(lambda: x.copy(), repeat)  # noqa: B023
+        t_d, _ = best_of(lambda: m.distort(x, threads=1), repeat)  # noqa: B023
+        t_di, _ = best_of(lambda: m.distort(x, threads=1, return_info=True), repeat)  # noqa: B023
+        t_cv, _ = best_of(
+            lambda: cv2.projectPoints(obj, zero, zero, np.eye(3), Dv),  # noqa: B023
+            repeat,
+        )
+        t_u, _ = best_of(lambda: m.undistort(d, threads=1), repeat)  # noqa: B023
+        t_ui, _ = best_of(lambda: m.undistort(d, threads=1, return_info=True), repeat)  # noqa: B023
+        rows.append((name, t_copy, t_d, t_di, t_cv, t_u, t_ui))
+    print(f"\ndistort and flags ({n:,} normalized points, 1 thread, best of {repeat})")
+    print(
+        f"{'camera':<20}{'copy ms':>9}{'distort ms':>12}{'vs copy':>9}{'cv2.project ms':>16}"
+        f"{'cv2 / ld':>10}{'+flags':>8}{'undistort ms':>14}{'+flags':>8}"
+    )
+    for name, t_copy, t_d, t_di, t_cv, t_u, t_ui in rows:
+        print(
+            f"{name:<20}{t_copy * 1e3:>9.2f}{t_d * 1e3:>12.2f}{t_d / t_copy:>8.2f}×"
+            f"{t_cv * 1e3:>16.2f}{t_cv / t_d:>9.1f}×{t_di / t_d:>7.2f}×"
+            f"{t_u * 1e3:>14.2f}{t_ui / t_u:>7.2f}×"
+        )
+
+
 def run(n: int, repeat: int) -> None:
     rng = np.random.default_rng(2026)
     uv = np.column_stack([rng.uniform(0, W, n), rng.uniform(0, H, n)])
@@ -112,3 +175,5 @@ if __name__ == "__main__":
         # Read by the core at its first inverse, which comes after this.
         os.environ["LENSDIST_SIMD"] = a.simd
     run(a.points, a.repeat)
+    small_calls(a.repeat)
+    distort_and_flags(a.points, a.repeat)

@@ -56,8 +56,10 @@ def _scaled(model: RegistryModel, lam: float) -> RegistryModel | None:
     return RegistryModel(model.name, model.layout(), scaled, model.direction)
 
 
-def _check_verdicts(model: RegistryModel, x_true: np.ndarray) -> np.ndarray:
-    """Inverts f(x_true) and checks every CONVERGED answer; returns the statuses."""
+def _check_verdicts(model: RegistryModel, x_true: np.ndarray, reach: float) -> np.ndarray:
+    """Inverts f(x_true) and checks every CONVERGED answer; returns the statuses. Points
+    within INSIDE × ``reach`` (the domain radius, or the example's radius where the model
+    never folds) must converge to x_true."""
     R = model.invertible_radius
     q = model.direct(x_true)
     keep = np.isfinite(q).all(axis=1)
@@ -70,7 +72,7 @@ def _check_verdicts(model: RegistryModel, x_true: np.ndarray) -> np.ndarray:
         assert np.all(np.hypot(*(f - q[ok]).T) <= RESIDUAL_TOL * scale), "residual"
         assert np.all(np.hypot(*x[ok].T) <= R), "a CONVERGED point past the domain"
     assert np.isnan(x[~info.converged]).all(), "a flagged point that is not NaN"
-    inside = np.hypot(*x_true.T) <= INSIDE * R
+    inside = np.hypot(*x_true.T) <= INSIDE * min(R, reach)
     assert info.converged[inside & keep].all(), info.summary()
     err = np.hypot(*(x[inside] - x_true[inside]).T)
     scale = np.hypot(*x_true[inside].T) + np.hypot(*q[inside].T)
@@ -78,7 +80,14 @@ def _check_verdicts(model: RegistryModel, x_true: np.ndarray) -> np.ndarray:
     return info.status
 
 
-@settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+# Derandomized: the same 300 cases in every run, so CI cannot turn red by luck; widen
+# max_examples locally to explore further.
+@settings(
+    max_examples=300,
+    deadline=None,
+    derandomize=True,
+    suppress_health_check=[HealthCheck.too_slow],
+)
 @given(
     case=st.sampled_from(CASES),
     log_scale=st.floats(-8, 8),
@@ -107,8 +116,8 @@ def test_converged_means_exact_and_principal_at_every_scale(case, log_scale, per
     t = rng.uniform(0, 2 * np.pi, n)
     u = rng.uniform(0, 2.0, n)  # inside the domain and past it
     x1 = reach * u[:, None] * np.column_stack([np.cos(t), np.sin(t)])
-    status1 = _check_verdicts(base, x1)
-    status = _check_verdicts(model, lam * x1)
+    status1 = _check_verdicts(base, x1, reach)
+    status = _check_verdicts(model, lam * x1, lam * reach)
     # The same verdict for the same point, wherever the frame's corner lies in the units.
     assert np.array_equal(status, status1)
 

@@ -3,6 +3,7 @@ say what was expected."""
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import numpy as np
@@ -51,23 +52,34 @@ def as_coeffs(values: Any, field: str) -> tuple[float, ...]:
     return tuple(float(v) for v in arr)
 
 
-def as_camera_matrix(K: Any, what: str = "K") -> NDArray[np.float64]:
-    """A 3×3 pinhole camera matrix [[fx, s, cx], [0, fy, cy], [0, 0, 1]]."""
+def as_camera_matrix(K: Any, what: str = "K") -> tuple[float, float, float, float, float]:
+    """A 3×3 pinhole camera matrix [[fx, s, cx], [0, fy, cy], [0, 0, 1]] as
+    ``(fx, s, cx, fy, cy)``.
+
+    Checked on Python floats: for a 3×3 matrix that is several times faster than NumPy's
+    element-wise tests, and it is on the path of every one-point call.
+    """
     try:
-        k = np.asarray(K, dtype=np.float64)
+        arr = K if isinstance(K, np.ndarray) else np.asarray(K, dtype=np.float64)
     except (TypeError, ValueError) as e:
         raise ValueError(f"{what}: expected a 3×3 camera matrix: {e}") from None
-    if k.shape != (3, 3):
-        raise ValueError(f"{what}: expected a 3×3 camera matrix, got shape {k.shape}")
-    if not np.all(np.isfinite(k)):
+    if arr.shape != (3, 3):
+        raise ValueError(f"{what}: expected a 3×3 camera matrix, got shape {arr.shape}")
+    if arr.dtype.kind not in "fiu":
+        raise ValueError(f"{what}: expected a 3×3 camera matrix of numbers, got {arr.dtype}")
+    # Straight-line code on purpose: generators and NumPy reductions cost microseconds here.
+    (fx, s, cx), (a, fy, cy), (b, c, d) = arr.tolist()
+    fx, s, cx, fy, cy = float(fx), float(s), float(cx), float(fy), float(cy)
+    isfinite = math.isfinite
+    if not (isfinite(fx) and isfinite(s) and isfinite(cx) and isfinite(fy) and isfinite(cy)):
         raise ValueError(f"{what}: has non-finite entries")
-    if not (k[1, 0] == 0 and k[2, 0] == 0 and k[2, 1] == 0 and k[2, 2] == 1):
+    if not (a == 0 and b == 0 and c == 0 and d == 1):
         raise ValueError(
-            f"{what}: expected the form [[fx, s, cx], [0, fy, cy], [0, 0, 1]], got {k.tolist()}"
+            f"{what}: expected the form [[fx, s, cx], [0, fy, cy], [0, 0, 1]], got {arr.tolist()}"
         )
-    if k[0, 0] == 0 or k[1, 1] == 0:
-        raise ValueError(f"{what}: fx and fy must be non-zero, got {k[0, 0]} and {k[1, 1]}")
-    return k
+    if fx == 0 or fy == 0:
+        raise ValueError(f"{what}: fx and fy must be non-zero, got {fx} and {fy}")
+    return fx, s, cx, fy, cy
 
 
 #: The most threads a call may ask for (the core's cap): far past any machine's cores, far

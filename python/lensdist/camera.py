@@ -4,25 +4,29 @@ at integer coordinates)."""
 
 from __future__ import annotations
 
+import math
 from typing import Any
-
-import numpy as np
 
 from ._arrays import Points, as_camera_matrix
 from ._model import Affine, Model
 from .info import PointInfo
 
+Camera = tuple[float, float, float, float, float]
 
-def _to_normalized(K: np.ndarray) -> Affine:
+
+def _to_normalized(k: Camera) -> Affine:
     # K is upper triangular, so its inverse is written out rather than sent to LAPACK
     # (whose thread pool would otherwise start up for a 3×3 matrix).
-    fx, s, cx = (float(v) for v in K[0])
-    fy, cy = float(K[1, 1]), float(K[1, 2])
-    return (1 / fx, -s / (fx * fy), (s * cy / fy - cx) / fx, 0.0, 1 / fy, -cy / fy)
+    fx, s, cx, fy, cy = k
+    a = (1 / fx, -s / fx / fy, (s * cy / fy - cx) / fx, 0.0, 1 / fy, -cy / fy)
+    if not (math.isfinite(a[1]) and math.isfinite(a[2]) and math.isfinite(a[5])):
+        raise ValueError(f"K: its inverse overflows (fx = {fx}, fy = {fy}): not a camera")
+    return a
 
 
-def _to_pixels(K: np.ndarray) -> Affine:
-    return (K[0, 0], K[0, 1], K[0, 2], K[1, 0], K[1, 1], K[1, 2])
+def _to_pixels(k: Camera) -> Affine:
+    fx, s, cx, fy, cy = k
+    return (fx, s, cx, 0.0, fy, cy)
 
 
 def undistort_pixels(

@@ -140,12 +140,20 @@ fn direct_dispatch<M: Model>(m: &M, src: &[f64], dst: &mut [f64], frame: &Frame)
     match simd() {
         // SAFETY: `simd` returns a level only where the CPU has its features.
         #[cfg(target_arch = "x86_64")]
-        Simd::Avx512 | Simd::Avx2 => unsafe { direct_serial_avx2(m, src, dst, frame) },
+        Simd::Avx512 => unsafe { direct_serial_avx512(m, src, dst, frame) },
+        // SAFETY: as above.
+        #[cfg(target_arch = "x86_64")]
+        Simd::Avx2 => unsafe { direct_serial_avx2(m, src, dst, frame) },
         _ => direct_serial(m, src, dst, frame),
     }
 }
 
-// AVX2 for both wide levels: the direct map is bound by memory at 8 lanes already.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx512dq,avx512vl,avx2,fma")]
+unsafe fn direct_serial_avx512<M: Model>(m: &M, src: &[f64], dst: &mut [f64], frame: &Frame) {
+    direct_serial(m, src, dst, frame)
+}
+
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
 unsafe fn direct_serial_avx2<M: Model>(m: &M, src: &[f64], dst: &mut [f64], frame: &Frame) {
@@ -174,31 +182,75 @@ fn direct_serial<M: Model>(m: &M, src: &[f64], dst: &mut [f64], frame: &Frame) {
     }
     const W: usize = DIRECT_LANES;
     let lp: Vec<Lanes<W>> = m.params().iter().map(|&v| Lanes([v; W])).collect();
-    let block = |s: &[f64], d: &mut [f64]| {
-        let (mut x, mut y) = (Lanes([0.0; W]), Lanes([0.0; W]));
-        let npts = s.len() / 2;
+    let full = src.len() / (2 * W) * (2 * W);
+    let (src_b, src_r) = src.split_at(full);
+    let (dst_b, dst_r) = dst.split_at_mut(full);
+    for (s, d) in src_b.chunks_exact(2 * W).zip(dst_b.chunks_exact_mut(2 * W)) {
+        let (s, d) = (s.try_into().expect("a block"), d.try_into().expect("a block"));
+        direct_block(m, &lp, s, d, frame, end2);
+    }
+    let rest = src_r.len() / 2;
+    if rest > 0 {
+        // Padding repeats the last point, so the padded lanes are valid inputs too.
+        let mut s = [0.0; 2 * W];
         for l in 0..W {
-            // Padding repeats the last point, so it is a valid input to the formula.
-            let i = l.min(npts - 1);
-            let q = frame.pre.apply([s[2 * i], s[2 * i + 1]]);
-            x.0[l] = q[0];
-            y.0[l] = q[1];
+            let i = l.min(rest - 1);
+            s[2 * l] = src_r[2 * i];
+            s[2 * l + 1] = src_r[2 * i + 1];
         }
-        let [fx, fy] = m.map(&lp, [x, y]);
-        for l in 0..npts {
-            let v = if x.0[l] * x.0[l] + y.0[l] * y.0[l] > end2 {
-                [f64::NAN; 2]
-            } else {
-                none_if_infinite(frame.post.apply([fx.0[l], fy.0[l]]))
-            };
-            d[2 * l] = v[0];
-            d[2 * l + 1] = v[1];
+        let mut d = [0.0; 2 * W];
+        direct_block(m, &lp, &s, &mut d, frame, end2);
+        dst_r.copy_from_slice(&d[..2 * rest]);
+    }
+}
+
+/// `a` applied to a block of points.
+#[inline(always)]
+fn affine_lanes<const W: usize>(a: &Affine, x: Lanes<W>, y: Lanes<W>) -> (Lanes<W>, Lanes<W>) {
+    let c = &a.0;
+    (x * c[0] + y * c[1] + c[2], x * c[3] + y * c[4] + c[5])
+}
+
+/// The direct map of [`DIRECT_LANES`] interleaved points, all in lane arithmetic: the
+/// loads, the coordinate changes, the formula and the checks vectorize (fixed-size blocks,
+/// so no index is bounds-checked).
+#[inline(always)]
+fn direct_block<M: Model>(
+    m: &M,
+    lp: &[Lanes<DIRECT_LANES>],
+    s: &[f64; 2 * DIRECT_LANES],
+    d: &mut [f64; 2 * DIRECT_LANES],
+    frame: &Frame,
+    end2: f64,
+) {
+    const W: usize = DIRECT_LANES;
+    let (mut x, mut y) = (Lanes([0.0; W]), Lanes([0.0; W]));
+    for l in 0..W {
+        x.0[l] = s[2 * l];
+        y.0[l] = s[2 * l + 1];
+    }
+    let (x, y) = affine_lanes(&frame.pre, x, y);
+    let [fx, fy] = m.map(lp, [x, y]);
+    let (ox, oy) = affine_lanes(&frame.post, fx, fy);
+    // An overflow or a pole gives no point: t is 0 where both coordinates are finite and
+    // NaN otherwise, so adding it marks the point without a per-lane select (a zero's sign
+    // is the one thing it changes: −0 + 0 = +0).
+    #[allow(clippy::eq_op)]
+    let t = (ox - ox) + (oy - oy);
+    let (ox, oy) = (ox + t, oy + t);
+    if end2.is_finite() {
+        // Past where the model ends there is no point either.
+        let r2 = x * x + y * y;
+        for l in 0..W {
+            let inside = r2.0[l] <= end2;
+            d[2 * l] = if inside { ox.0[l] } else { f64::NAN };
+            d[2 * l + 1] = if inside { oy.0[l] } else { f64::NAN };
         }
-    };
-    let mut s_chunks = src.chunks(2 * W);
-    let mut d_chunks = dst.chunks_mut(2 * W);
-    while let (Some(s), Some(d)) = (s_chunks.next(), d_chunks.next()) {
-        block(s, d);
+    } else {
+        for l in 0..W {
+            d[2 * l] = ox.0[l];
+            d[2 * l + 1] = oy.0[l];
+        }
     }
 }
 

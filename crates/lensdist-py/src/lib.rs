@@ -170,17 +170,14 @@ impl CoreModel {
         let re = unsafe { slice_of(&residual, n) };
         run_kernel(py, || {
             self.model.direct_in(src, out, &fr, threads);
+            // Branch-free, so the flags cost a fraction of the map: the kernel leaves NaN
+            // exactly where there is no point.
+            let (none, nonfin) = (Status::OutsideDomain as u8, Status::NonFinite as u8);
             for (i, (p, o)) in src.chunks_exact(2).zip(out.chunks_exact(2)).enumerate() {
-                let (code, r) = if o[0].is_finite() && o[1].is_finite() {
-                    (Status::Converged, 0.0)
-                } else if p[0].is_finite() && p[1].is_finite() {
-                    (Status::OutsideDomain, f64::NAN)
-                } else {
-                    (Status::NonFinite, f64::NAN)
-                };
-
-                st[i] = code as u8;
-                re[i] = r;
+                let bad = o[0].is_nan() as u8;
+                let input_bad = (!(p[0].is_finite() && p[1].is_finite())) as u8;
+                st[i] = bad * (none - input_bad * (none - nonfin));
+                re[i] = if bad == 1 { f64::NAN } else { 0.0 };
             }
         })?;
         Ok((arr, Some((status, iterations, residual))))
