@@ -353,6 +353,10 @@ def test_all_points_identical_is_an_error():
         ld.fit("fitzgibbon", same, same * 0.9, direction="correction")
     with pytest.raises(ValueError, match="same point"):
         ld.fit("radial", same, same, order=1)
+    # −0.0 is 0.0: still one point.
+    signed = np.array([[0.0, 1.0], [-0.0, 1.0]] * 5)
+    with pytest.raises(ValueError, match="all 10 src points are the same point"):
+        ld.fit("radial", signed, signed, order=1)
 
 
 def test_exactly_determined_fits_still_run():

@@ -29,7 +29,7 @@ import numpy as np
 import scipy.linalg
 from numpy.typing import NDArray
 from scipy.optimize import least_squares
-from threadpoolctl import threadpool_limits
+from threadpoolctl import ThreadpoolController
 
 from . import _core
 from ._arrays import as_points
@@ -575,8 +575,21 @@ def fit(
     # The fit's matrices are small (≤ 10⁴ × 200): one BLAS thread is fastest, and on few
     # cores NumPy's and SciPy's separate OpenBLAS pools otherwise contend (50× slower
     # Cholesky steps measured on 2 cores).
-    with threadpool_limits(limits=1, user_api="blas"):
+    with one_blas_thread():
         return _fit(family, src, dst, order, direction, center, homography, center_init)
+
+
+_BLAS: ThreadpoolController | None = None
+
+
+def one_blas_thread() -> Any:
+    """A context limiting BLAS to one thread. The libraries are found once: a fresh
+    ``threadpool_limits`` scans the process's loaded libraries every time (2.4 ms, as
+    long as a whole radial fit of 5104 points)."""
+    global _BLAS
+    if _BLAS is None:
+        _BLAS = ThreadpoolController()
+    return _BLAS.limit(limits=1, user_api="blas")
 
 
 def _fit(
@@ -705,8 +718,7 @@ def _check_determined(prob: _Problem, family: str, order: int) -> None:
         unknowns += 8
     what = family if family not in DEFAULT_ORDER else f"{family} of order {order}"
     counted = f"{unknowns} unknowns" + (f" ({' + '.join(parts)})" if len(parts) > 1 else "")
-    # + 0.0 turns −0.0 into 0.0, which np.unique would otherwise keep apart.
-    distinct = len(np.unique(prob.s + 0.0, axis=0))
+    distinct = _distinct(prob.s, max(2, math.ceil(unknowns / 2)))
     m = len(prob.s)
     if distinct == 1:
         x, y = prob.s[0]
@@ -720,6 +732,18 @@ def _check_determined(prob: _Problem, family: str, order: int) -> None:
             f"equations (2 per distinct src point, {distinct} distinct); give at least "
             f"{math.ceil(unknowns / 2)} distinct points"
         )
+
+
+def _distinct(s: NDArray[np.float64], enough: int) -> int:
+    """The number of distinct points in ``s``, or any count ≥ ``enough`` once that many
+    are found: the first few points usually settle it, and a sort of all of them costs
+    as much as a small fit."""
+    head = s[: 4 * enough]
+    # As complex numbers the points sort in one pass and compare by value (−0.0 == 0.0).
+    n = len(np.unique(head[:, 0] + 1j * head[:, 1]))
+    if n >= enough or len(head) == len(s):
+        return n
+    return len(np.unique(s[:, 0] + 1j * s[:, 1]))
 
 
 Embed = Callable[[NDArray[np.float64]], NDArray[np.float64]]

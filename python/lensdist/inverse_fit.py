@@ -16,10 +16,9 @@ from typing import Literal
 
 import numpy as np
 from numpy.typing import NDArray
-from threadpoolctl import threadpool_limits
 
 from .brown import Brown
-from .fit import _solve
+from .fit import _solve, one_blas_thread
 from .frame import Frame
 from .series import inverse_series, series_convergence_radius
 
@@ -302,7 +301,7 @@ def fit_inverse(
     # As in ld.fit: the matrices are tall and thin (2 × 250,000 × ≤ 20), where one BLAS
     # thread is fastest and NumPy's and SciPy's OpenBLAS pools otherwise contend on few
     # cores.
-    with threadpool_limits(limits=1, user_api="blas"):
+    with one_blas_thread():
         return _fit_inverse(model, frame, n_coeffs, criterion, grid)
 
 
