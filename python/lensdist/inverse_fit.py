@@ -36,7 +36,10 @@ MINIMAX_RADII = 4000
 @dataclass(frozen=True)
 class InverseReport:
     """Round-trip residual of an inverse over a frame, in pixels (model units when the
-    frame has no pixel size). Shares are fractions in [0, 1] (Drap & Lefèvre, Table 3)."""
+    frame has no pixel size). Shares are fractions in [0, 1] (Drap & Lefèvre, Table 3).
+    ``warnings`` name what makes the residual untrustworthy or the inverse impossible:
+    a frame past the model's fold, points that could not be mapped, and, when the inverse
+    is the Drap–Lefèvre series, its use past the series' radius of convergence."""
 
     mean_px: float
     p99_px: float
