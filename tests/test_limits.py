@@ -4,6 +4,7 @@ repeated calls do not accumulate threads (issue #9, part 2)."""
 from __future__ import annotations
 
 import os
+import time
 
 import numpy as np
 import pytest
@@ -48,7 +49,13 @@ def test_distinct_thread_counts_do_not_accumulate_pools():
     m = ld.Brown(k=[0.1, 0.01])
     # Large enough to be split across the pool (small calls run on the caller's thread).
     q = np.random.default_rng(0).uniform(-0.5, 0.5, (40_000, 2))
+    base = _os_threads()
     for threads in range(2, 66):
         m.undistort(q, threads=threads)
-    # At most a few pools of at most 65 threads are kept, not 2,144 threads.
-    assert _os_threads() < 4 * 65 + 20
+    # At most 4 pools (62..65 threads) are kept, not the 2,144 threads of every pool ever
+    # built; a dropped pool's threads exit on their own, so give them a moment.
+    kept = 62 + 63 + 64 + 65
+    deadline = time.monotonic() + 10
+    while _os_threads() - base > kept and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert _os_threads() - base <= kept

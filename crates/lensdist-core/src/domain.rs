@@ -10,13 +10,15 @@
 use crate::model::{lift, Model};
 use crate::scalar::Dual;
 
-/// Samples along a ray, geometric from [`SCAN_FLOOR`] × the scan limit up to the limit:
-/// 0.6 % apart at every radius (so the grid is the same in any unit), before bisection
-/// refines the crossing.
-const RAY_SAMPLES: usize = 4608;
-/// The scan starts this far inside its limit: a fold 12 decades inside the radius where the
-/// model's terms could first fold it would need a scan limit wrong by that much.
+/// The scan along a ray is geometric, so the grid is the same in any unit: from
+/// [`SCAN_FLOOR`] × the scan limit to [`FINE_FROM`] × the limit at [`COARSE_PER_DECADE`]
+/// samples a decade (4.9 % apart), then up to the limit at [`FINE_PER_DECADE`] (0.6 %
+/// apart), where folds are (the limits are within a few times of the fold), before
+/// bisection refines the crossing.
 const SCAN_FLOOR: f64 = 1e-12;
+const FINE_FROM: f64 = 1e-4;
+const COARSE_PER_DECADE: usize = 48;
+const FINE_PER_DECADE: usize = 384;
 /// Directions scanned for a model without rotational symmetry (every 5°).
 const RAY_DIRECTIONS: usize = 72;
 /// Bisection steps: 60 halvings take any bracket below one ulp of the radius.
@@ -25,8 +27,9 @@ const BISECTIONS: usize = 60;
 /// below 1e-8 rad.
 const GOLDEN_STEPS: usize = 40;
 
-fn det_at<M: Model>(m: &M, dp: &[Dual<2>], r: f64, theta: f64) -> f64 {
-    let (_, j) = m.map_with_jacobian(dp, [r * theta.cos(), r * theta.sin()]);
+/// det J at radius `r` along the unit direction `dir`.
+fn det_at<M: Model>(m: &M, dp: &[Dual<2>], r: f64, dir: [f64; 2]) -> f64 {
+    let (_, j) = m.map_with_jacobian(dp, [r * dir[0], r * dir[1]]);
     let det = j[0][0] * j[1][1] - j[0][1] * j[1][0];
     // A pole or overflow ends the domain as a fold does.
     if det.is_finite() {
@@ -39,6 +42,7 @@ fn det_at<M: Model>(m: &M, dp: &[Dual<2>], r: f64, theta: f64) -> f64 {
 /// The first radius along direction `theta` at which the determinant stops being
 /// positive, searched on `grid` (increasing radii, starting near 0).
 fn first_fold<M: Model>(m: &M, dp: &[Dual<2>], theta: f64, grid: impl Iterator<Item = f64>) -> f64 {
+    let theta = [theta.cos(), theta.sin()];
     let mut lo = 0.0;
     for r in grid {
         if det_at(m, dp, r, theta) <= 0.0 {
@@ -58,16 +62,20 @@ fn first_fold<M: Model>(m: &M, dp: &[Dual<2>], theta: f64, grid: impl Iterator<I
     f64::INFINITY
 }
 
-fn geometric_grid(limit: f64, n: usize) -> impl Iterator<Item = f64> {
-    let ratio = SCAN_FLOOR.powf(-1.0 / (n - 1) as f64);
-    let start = limit * SCAN_FLOOR;
-    (0..n).map(move |i| {
-        if i + 1 == n {
-            limit
-        } else {
-            start * ratio.powi(i as i32)
-        }
-    })
+fn geometric_grid(limit: f64) -> impl Iterator<Item = f64> {
+    let decades = |from: f64, to: f64| (to / from).log10();
+    let segment = move |from: f64, to: f64, per_decade: usize| {
+        let n = (decades(from, to) * per_decade as f64).round() as i32;
+        let ratio = (to / from).powf(1.0 / n as f64);
+        // Multiplying up keeps every sample an exact function of the limit's value, so a
+        // limit λ times larger scans λ times larger radii (to rounding).
+        (0..n).map(move |i| from * ratio.powi(i))
+    };
+    let floor = limit * SCAN_FLOOR;
+    let fine = limit * FINE_FROM;
+    segment(floor, fine, COARSE_PER_DECADE)
+        .chain(segment(fine, limit, FINE_PER_DECADE))
+        .chain(std::iter::once(limit))
 }
 
 /// The radius of the invertible disk of `m`'s direct map, in the model's units: the first
@@ -84,10 +92,10 @@ fn fold_radius<M: Model>(m: &M, limit: f64) -> f64 {
         return f64::INFINITY;
     }
     let dp = lift::<2>(m.params());
-    if det_at(m, &dp, 0.0, 0.0) <= 0.0 {
+    if det_at(m, &dp, 0.0, [1.0, 0.0]) <= 0.0 {
         return 0.0;
     }
-    let scan = |theta: f64| first_fold(m, &dp, theta, geometric_grid(limit, RAY_SAMPLES));
+    let scan = |theta: f64| first_fold(m, &dp, theta, geometric_grid(limit));
     if m.radially_symmetric() {
         return scan(0.0);
     }

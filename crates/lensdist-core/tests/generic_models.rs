@@ -25,7 +25,14 @@ struct Case {
     domain: f64,
 }
 
-fn cases() -> Vec<Case> {
+/// Built once: the domain scans are the expensive part, and the property tests ask for
+/// the cases once per generated input.
+fn cases() -> &'static [Case] {
+    static CASES: std::sync::OnceLock<Vec<Case>> = std::sync::OnceLock::new();
+    CASES.get_or_init(build_cases)
+}
+
+fn build_cases() -> Vec<Case> {
     let mut out = Vec::new();
     for entry in REGISTRY {
         for ex in (entry.examples)() {
@@ -173,7 +180,7 @@ fn check_jacobians(c: &Case, x: [f64; 2]) {
 fn round_trips_at_centre_border_and_grid() {
     for c in cases() {
         for x in fixed_points(c.radius) {
-            check_round_trip(&c, x);
+            check_round_trip(c, x);
         }
     }
 }
@@ -182,7 +189,7 @@ fn round_trips_at_centre_border_and_grid() {
 fn jacobians_match_duals_and_central_differences() {
     for c in cases() {
         for x in fixed_points(c.radius).into_iter().step_by(7) {
-            check_jacobians(&c, x);
+            check_jacobians(c, x);
         }
     }
 }
@@ -339,7 +346,7 @@ proptest! {
     fn random_points_round_trip(u in 0.0f64..1.0, t in 0.0f64..std::f64::consts::TAU) {
         for c in cases() {
             let r = c.radius * u.sqrt();
-            check_round_trip(&c, [r * t.cos(), r * t.sin()]);
+            check_round_trip(c, [r * t.cos(), r * t.sin()]);
         }
     }
 }
