@@ -138,9 +138,9 @@ def run(a: argparse.Namespace) -> int:
     results = _inverses(a, model, frame)
     conv = series_convergence_radius(model.k)
     first = next(iter(results.values()))[1]
-    warnings = list(first.warnings)
-    if "series" in results and (w := results["series"][1].series_warning()):
-        warnings.append(w)
+    # Each report carries its own warnings (the series' says where it diverges); print
+    # each distinct one once.
+    warnings = list(dict.fromkeys(w for _, report in results.values() for w in report.warnings))
     px = "px"
     if a.json:
         doc = {
