@@ -229,30 +229,33 @@ pub fn invert_block<M: Model, const B: usize>(
     // (|q| + |x|)² ≥ |q|² + |x|²: a slightly stricter test than `invert_point`'s, with no sqrt.
     let tol2 = |x: Lanes<B>, y: Lanes<B>| (q2 + x * x + y * y) * (RESIDUAL_TOL * RESIDUAL_TOL);
     let (mut x, mut y) = m.inverse_start_lanes(qx, qy);
-    // Per lane: the accepted iterate, |f − q|² there, the sign of det J, the steps taken.
+    // Lanes already answered: a lane that passes a check while others do not is written out
+    // at once (rare: in most blocks every lane passes the same check).
     let mut done = [false; B];
-    let (mut ax, mut ay) = (x, y);
-    let mut aerr = Lanes([f64::NAN; B]);
-    let mut adet = Lanes([f64::NAN; B]);
-    let mut asteps = [0u32; B];
     let mut steps = 0;
     loop {
         let n = m.newton_lanes(dp, x, y, qx, qy);
         if steps > 0 {
             // (|f − q|² = err2 / weight, compared without the division.)
             let t = tol2(x, y);
-            for l in 0..B {
-                if !done[l] && n.err2.0[l] <= t.0[l] * n.weight.0[l] {
-                    done[l] = true;
-                    ax.0[l] = x.0[l] + n.dx.0[l];
-                    ay.0[l] = y.0[l] + n.dy.0[l];
-                    aerr.0[l] = n.err2.0[l] / n.weight.0[l];
-                    adet.0[l] = n.det.0[l];
-                    asteps[l] = steps;
-                }
+            let pass: [bool; B] = std::array::from_fn(|l| n.err2.0[l] <= t.0[l] * n.weight.0[l]);
+            let (px, py) = (x + n.dx, y + n.dy);
+            if accept(
+                m,
+                dp,
+                q,
+                opts,
+                &pass,
+                &mut done,
+                [px, py, n.err2, n.weight, n.det],
+                steps,
+                out,
+                info,
+            ) {
+                return;
             }
         }
-        if steps == BLOCK_STEPS || done.iter().all(|&d| d) {
+        if steps == BLOCK_STEPS {
             break;
         }
         x = x + n.dx;
@@ -266,39 +269,79 @@ pub fn invert_block<M: Model, const B: usize>(
             // previous iterate, one round-off-sized step away.
             let (err2, weight) = m.residual_lanes(dp, x, y, qx, qy);
             let t = tol2(x, y);
-            for l in 0..B {
-                if !done[l] && err2.0[l] <= t.0[l] * weight.0[l] {
-                    done[l] = true;
-                    ax.0[l] = x.0[l];
-                    ay.0[l] = y.0[l];
-                    aerr.0[l] = err2.0[l] / weight.0[l];
-                    adet.0[l] = n.det.0[l];
-                    asteps[l] = steps;
-                }
-            }
-            if done.iter().all(|&d| d) {
-                break;
+            let pass: [bool; B] = std::array::from_fn(|l| err2.0[l] <= t.0[l] * weight.0[l]);
+            if accept(
+                m,
+                dp,
+                q,
+                opts,
+                &pass,
+                &mut done,
+                [x, y, err2, weight, n.det],
+                steps,
+                out,
+                info,
+            ) {
+                return;
             }
         }
     }
-    let r2max = opts.domain_radius * opts.domain_radius;
-    // Whole lanes at a time: the root vectorizes, where one lane at a time it is a tenth
-    // of the block's cost.
-    let residual = aerr.sqrt();
-    let r2 = ax * ax + ay * ay;
+    // Out of steps: the lanes that never passed take the careful path.
     for l in 0..B {
+        if !done[l] {
+            let (xp, ip) = invert_point(m, dp, q[l], opts);
+            out[l] = xp;
+            info[l] = ip;
+        }
+    }
+}
+
+/// Writes out the lanes that pass (`pass`) at this check for the first time — the iterate
+/// `at = [x, y, err2, weight, det]` with |f − q|² = err2 / weight — where it lies inside the
+/// domain with det J > 0, and hands those that do not to [`invert_point`]. True when every
+/// lane of the block has now been answered.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn accept<M: Model, const B: usize>(
+    m: &M,
+    dp: &[Dual<2>],
+    q: &[[f64; 2]; B],
+    opts: &InverseOptions,
+    pass: &[bool; B],
+    done: &mut [bool; B],
+    at: [Lanes<B>; 5],
+    steps: u32,
+    out: &mut [[f64; 2]; B],
+    info: &mut [PointInfo; B],
+) -> bool {
+    let all = (0..B).fold(true, |a, l| a & (pass[l] | done[l]));
+    if !all && !(0..B).any(|l| pass[l] & !done[l]) {
+        return false;
+    }
+    let [x, y, err2, weight, det] = at;
+    let r2max = opts.domain_radius * opts.domain_radius;
+    // Whole lanes at a time: the division and root vectorize, where one lane at a time
+    // they are a tenth of the block's cost.
+    let residual = (err2 / weight).sqrt();
+    let r2 = x * x + y * y;
+    for l in 0..B {
+        if done[l] || !pass[l] {
+            continue;
+        }
+        done[l] = true;
         // NaN anywhere fails these comparisons and takes the careful path.
-        if done[l] && r2.0[l] < r2max && adet.0[l] > 0.0 {
-            out[l] = [ax.0[l], ay.0[l]];
+        if r2.0[l] < r2max && det.0[l] > 0.0 {
+            out[l] = [x.0[l], y.0[l]];
             info[l] = PointInfo {
                 status: Status::Converged,
-                iterations: asteps[l],
+                iterations: steps,
                 residual: residual.0[l],
             };
         } else {
-            let (xl, il) = invert_point(m, dp, q[l], opts);
-            out[l] = xl;
-            info[l] = il;
+            let (xp, ip) = invert_point(m, dp, q[l], opts);
+            out[l] = xp;
+            info[l] = ip;
         }
     }
+    all
 }
