@@ -12,9 +12,13 @@ use std::sync::OnceLock;
 
 type Built = Box<dyn DynModel>;
 
-/// Points per slab of the inverse: large enough to keep every thread busy (8 parallel
-/// tasks of the core's 8192-point chunks), small enough for its flags to stay in cache.
-const SLAB_POINTS: usize = 65536;
+/// Points per slab of the inverse and per thread: one of the core's 8192-point chunks for
+/// each thread keeps them all busy, and the slab's 16-byte records stay in cache until
+/// they are copied into the flag arrays (1 MB slabs made the flags cost 1.2× the inverse on
+/// one thread, 256 kB ones 1.02–1.15×).
+const SLAB_POINTS_PER_THREAD: usize = 8192;
+/// The smallest slab: two chunks.
+const SLAB_POINTS: usize = 16384;
 
 fn build(name: &str, direction: &str, layout: BTreeMap<String, usize>, params: Vec<f64>) -> PyResult<Built> {
     let direction = Direction::parse(direction).map_err(|e| PyValueError::new_err(e.0))?;
@@ -311,7 +315,7 @@ unsafe fn slice_of<'a, T: numpy::Element>(arr: &Bound<'_, PyArray1<T>>, n: usize
 }
 
 impl CoreModel {
-    /// The inverse in slabs of [`SLAB_POINTS`] through one scratch buffer of per-point
+    /// The inverse in slabs (a chunk per thread) through one scratch buffer of per-point
     /// records, handed to `sink` with the slab's first index while still in cache: the flags
     /// then cost one pass over three small arrays instead of a 16-byte record per point.
     fn slabs(
@@ -324,15 +328,17 @@ impl CoreModel {
         mut sink: impl FnMut(usize, &[PointInfo]),
     ) {
         let n = src.len() / 2;
-        let mut scratch = vec![PointInfo::default(); n.min(SLAB_POINTS)];
-        for (k, (s, o)) in src
-            .chunks(2 * SLAB_POINTS)
-            .zip(out.chunks_mut(2 * SLAB_POINTS))
-            .enumerate()
-        {
+        let workers = if threads == 0 {
+            std::thread::available_parallelism().map_or(1, |n| n.get())
+        } else {
+            threads
+        };
+        let slab = (SLAB_POINTS_PER_THREAD * workers).max(SLAB_POINTS);
+        let mut scratch = vec![PointInfo::default(); n.min(slab)];
+        for (k, (s, o)) in src.chunks(2 * slab).zip(out.chunks_mut(2 * slab)).enumerate() {
             let info = &mut scratch[..s.len() / 2];
             self.model.inverse_in(s, o, info, opts, fr, threads);
-            sink(k * SLAB_POINTS, info);
+            sink(k * slab, info);
         }
     }
 }
