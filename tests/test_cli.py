@@ -324,22 +324,15 @@ def test_a_full_disk_is_one_line():
 
 def test_closed_stdin_and_stdout_are_one_line():
     # Through a shell, which can really close a descriptor (<&-, >&-).
-    r = subprocess.run(
-        f"{sys.executable} -m lensdist undistort-points - --k 0.1 <&-",
-        shell=True,
-        capture_output=True,
-        text=True,
-    )
-    _one_line_error(r, "undistort-points")
-    assert "standard input is closed" in r.stderr
-    r = subprocess.run(
-        f"{sys.executable} -m lensdist undistort-points {SRC} --k 0.1 >&-",
-        shell=True,
-        capture_output=True,
-        text=True,
-    )
-    _one_line_error(r, "undistort-points")
-    assert "standard output is closed" in r.stderr
+    for args, what in (("- --k 0.1 <&-", "input"), (f"{SRC} --k 0.1 >&-", "output")):
+        r = subprocess.run(
+            f"{sys.executable} -m lensdist undistort-points {args}",
+            shell=True,
+            capture_output=True,
+            text=True,
+        )
+        _one_line_error(r, "undistort-points")
+        assert f"standard {what} is closed" in r.stderr
 
 
 def test_a_closed_pipe_ends_quietly(tmp_path):
