@@ -31,6 +31,9 @@ PREIMAGE_TOL = 1e-8
 DOMAIN_SCALE_TOL = 1e-9
 #: "Inside the domain": points up to this fraction of the radius must converge.
 INSIDE = 0.9
+#: Newton steps from a start inside the disk to a preimage inside it (6 for the FOV cases;
+#: quadratic convergence, a few halvings of the trust region first).
+MAX_STEPS_FROM_INSIDE = 10
 
 CASES = [
     (name, label, direction, layout, params, radius)
@@ -160,13 +163,16 @@ def test_fov_domain_ends_at_the_pole():
     assert m.invertible_radius == pytest.approx(np.pi / 2, rel=1e-15)
     x, info = m.undistort(m.distort([[1.2566, 0]]), return_info=True)
     assert info.converged.all()
+    # Its target lies past the pole, so the careful path starts inside the disk, not on
+    # the pole (43 steps from there).
+    assert info.iterations[0] <= MAX_STEPS_FROM_INSIDE
     np.testing.assert_allclose(x, [[1.2566, 0]], rtol=1e-13)
     c = ld.model("fov", [0.1, 0.9], direction="correction")
     assert c.invertible_radius == pytest.approx(np.pi / 2 / 0.9, rel=1e-15)
     # undistort applies the formula at 1.4 (inside its pole); distort must return 1.4,
     # not 4.85 on the next branch of tan.
     back, info = c.distort(c.undistort([[1.4, 0]]), return_info=True)
-    assert info.converged.all()
+    assert info.converged.all() and info.iterations[0] <= MAX_STEPS_FROM_INSIDE
     np.testing.assert_allclose(back, [[1.4, 0]], rtol=1e-13)
     # Past the pole the formula repeats itself; the model does not.
     y, info = c.undistort([[1.8, 0]], return_info=True)

@@ -58,6 +58,8 @@ const RESIDUAL_TOL: f64 = 1e-14;
 const STALL_ACCEPT_TOL: f64 = 1e-11;
 /// A step shorter than this (relative to |q| + |x|) changes nothing in f64.
 const STEP_TOL: f64 = 4.0 * f64::EPSILON;
+/// A start past the domain moves to this fraction of its radius, along the same direction.
+const START_INSIDE: f64 = 0.9;
 /// Iterates are kept this far inside the domain boundary, where the Jacobian is singular.
 const BOUNDARY_MARGIN: f64 = 1e-12;
 
@@ -106,7 +108,16 @@ pub fn invert_point<M: Model>(m: &M, dp: &[Dual<2>], q: [f64; 2], opts: &Inverse
         // exists, e.g. for perturbed parameters near a branch): Newton decides.
     }
 
-    let mut x = clip(m.inverse_start(q));
+    // A start past the domain would be clipped onto its boundary, where J is singular
+    // (a fold) or unbounded (FOV's pole) and Newton crawls: start inside it instead.
+    let start = m.inverse_start(q);
+    let sn = norm(start);
+    let mut x = if sn > rmax {
+        let s = START_INSIDE * rmax / sn;
+        [start[0] * s, start[1] * s]
+    } else {
+        start
+    };
     let (f0, mut j) = m.map_with_jacobian(dp, x);
     let mut r = [f0[0] - q[0], f0[1] - q[1]];
     let mut rn = norm(r);
