@@ -235,3 +235,13 @@ def test_invert_into_a_closed_stdout_is_one_line():
     )
     assert r.returncode == 2 and "Traceback" not in r.stderr
     assert r.stderr == "lensdist invert: error: cannot write the table: standard output is closed\n"
+
+
+def test_mallon_plot_from_the_api_is_written_atomically(tmp_path, monkeypatch):
+    import lensdist.plots
+    from lensdist.studies import mallon
+
+    saved = []
+    monkeypatch.setattr(lensdist.plots, "save", lambda fig, path, **kw: saved.append(path))
+    mallon.plot([mallon.Row(-0.1, -0.05, 0.0, "eq5", 1e-4)], str(tmp_path / "fig.png"))
+    assert saved == [str(tmp_path / "fig.png")]

@@ -5,7 +5,6 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
-from functools import cached_property
 from typing import Any, ClassVar, Literal, overload
 
 import numpy as np
@@ -109,11 +108,12 @@ class Model:
         specs: tuple[tuple[str, str], ...] = self.__dict__["_param_specs"]
         return specs
 
-    @cached_property
+    @property
     def invertible_radius(self) -> float:
         """Radius of the largest centred disk on which the model's own formula is
         invertible (its Jacobian determinant stays positive), in the model's units; past it
         lies the fold. ``inf`` when it never folds."""
+        # The built model computes it once and keeps it.
         return float(self._core_model().invertible_radius())
 
     # --- maps -----------------------------------------------------------------------------

@@ -22,6 +22,8 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+from .._atomic import atomic_write
+
 #: The study commands a block may name, each with the key of its results.
 COMMANDS = {
     "lensdist study mallon": "mallon",
@@ -121,7 +123,8 @@ def main(argv: list[str] | None = None) -> int:
     new = regenerate(text)
     if a.write:
         if new != text:
-            a.path.write_text(new, encoding="utf-8")
+            with atomic_write(str(a.path)) as f:
+                f.write(new)
         print(f"{a.path}: {len(BLOCK.findall(new))} blocks regenerated", file=sys.stderr)
         return 0
     diffs = differences(text, new)

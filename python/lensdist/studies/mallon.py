@@ -110,7 +110,7 @@ def to_markdown(rows: list[Row]) -> str:
 
 
 def plot(rows: list[Row], path: str) -> None:
-    from ..plots import _pyplot
+    from ..plots import _pyplot, save
 
     plt = _pyplot()
     noises = sorted({r.noise_sigma for r in rows})
@@ -129,5 +129,5 @@ def plot(rows: list[Row], path: str) -> None:
         ax.grid(True, which="both", alpha=0.3)
         ax.legend()
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    save(fig, path, dpi=110)
     plt.close(fig)
