@@ -18,7 +18,7 @@ from .formats._io import CameraConversion, FormatInfo, convert, formats, read, r
 from .formats.colmap import colmap_image_cameras, read_colmap_images
 from .formats.lensfun import lensfun_camera
 from .frame import Frame
-from .image import MapInfo, distort_map, undistort_map
+from .image import MapInfo, distort_image, distort_map, remap, undistort_image, undistort_map
 from .info import PointInfo, Status
 from .inverse_fit import InverseReport, fit_inverse, inverse_report, series_inverse
 from .pixels import distort_pixels, undistort_pixels
@@ -70,6 +70,7 @@ __all__ = [
     "colmap_image_cameras",
     "convert",
     "convert_model",
+    "distort_image",
     "distort_map",
     "distort_pixels",
     "fidelity",
@@ -86,9 +87,11 @@ __all__ = [
     "read_all",
     "read_colmap_images",
     "registry",
+    "remap",
     "series_convergence_radius",
     "series_inverse",
     "simd",
+    "undistort_image",
     "undistort_map",
     "undistort_pixels",
     "write",

@@ -1,7 +1,9 @@
-"""Images: exact undistortion and distortion maps (``ld.undistort_map``, ``ld.distort_map``)."""
+"""Images: exact undistortion and distortion maps (``ld.undistort_map``, ``ld.distort_map``)
+and resampling (``ld.remap``, ``ld.undistort_image``, ``ld.distort_image``)."""
 
 from __future__ import annotations
 
 from .maps import MapInfo, distort_map, undistort_map
+from .remap import distort_image, remap, undistort_image
 
-__all__ = ["MapInfo", "distort_map", "undistort_map"]
+__all__ = ["MapInfo", "distort_image", "distort_map", "remap", "undistort_image", "undistort_map"]
