@@ -19,6 +19,8 @@ from .formats.colmap import colmap_image_cameras, read_colmap_images
 from .formats.lensfun import lensfun_camera
 from .frame import Frame
 from .image import MapInfo, distort_image, distort_map, remap, undistort_image, undistort_map
+from .image.batch import BatchResult, distort_images, undistort_images
+from .image.files import ImageFileError, ImageMeta, read_image, write_image
 from .info import PointInfo, Status
 from .inverse_fit import InverseReport, fit_inverse, inverse_report, series_inverse
 from .pixels import distort_pixels, undistort_pixels
@@ -47,6 +49,7 @@ def simd() -> str:
 
 
 __all__ = [
+    "BatchResult",
     "Brown",
     "Camera",
     "CameraConversion",
@@ -56,6 +59,8 @@ __all__ = [
     "FormatError",
     "FormatInfo",
     "Frame",
+    "ImageFileError",
+    "ImageMeta",
     "IntPolynomial",
     "InverseReport",
     "MapInfo",
@@ -71,6 +76,7 @@ __all__ = [
     "convert",
     "convert_model",
     "distort_image",
+    "distort_images",
     "distort_map",
     "distort_pixels",
     "fidelity",
@@ -86,13 +92,16 @@ __all__ = [
     "read",
     "read_all",
     "read_colmap_images",
+    "read_image",
     "registry",
     "remap",
     "series_convergence_radius",
     "series_inverse",
     "simd",
     "undistort_image",
+    "undistort_images",
     "undistort_map",
     "undistort_pixels",
     "write",
+    "write_image",
 ]

@@ -15,11 +15,11 @@ from typing import Any, NoReturn
 
 from .. import __version__
 from .._atomic import OutputError
-from . import convert, formats, info, invert, points, study
+from . import convert, formats, info, invert, points, study, undistort_images
 from ._common import CliError, flush_stdout, say
 
 #: The command modules in the order ``lensdist --help`` lists them.
-MODULES: tuple[ModuleType, ...] = (points, invert, study, info, convert, formats)
+MODULES: tuple[ModuleType, ...] = (points, invert, study, info, convert, formats, undistort_images)
 
 
 class _Parser(argparse.ArgumentParser):
@@ -40,7 +40,8 @@ def build_parser() -> argparse.ArgumentParser:
         prog="lensdist",
         description="Camera lens distortion: exact, flagged, fast.",
         epilog="Exit status: 0 done; 2 an error (one line on stderr); 3 --strict with points "
-        "that have no result, or a conversion less faithful than --max-error; 130 "
+        "that have no result, a conversion less faithful than --max-error, or images "
+        "that failed (undistort-images, distort-images; each listed); 130 "
         "interrupted; 1 the reader closed the pipe.",
     )
     parser.add_argument("--version", action="version", version=f"lensdist {__version__}")

@@ -1,0 +1,744 @@
+"""Batches of image files: ``ld.undistort_images`` and ``ld.distort_images``.
+
+Each image is one task — read, resample through its camera (``ld.undistort_image`` /
+``ld.distort_image``), write atomically into the output folder under its own name — done
+by :func:`process_image`, a top-level function so that a Dask cluster can run it as well
+as a thread pool (``client=``; ``lensdist.image.cluster``). A task never raises: a bad
+image is a failed outcome with a one-line reason, and the batch goes on. An existing
+output is skipped unless ``overwrite``: outputs appear whole or not at all, so a batch
+that was interrupted, rerun, resumes where it stopped.
+
+The cameras come from an ``ld.Camera``, a camera file, or a project that maps images to
+cameras (Metashape's ``cameras.xml``, a COLMAP model folder or its ``cameras.txt`` with
+``images.txt`` beside it, Pix4D's ``calibrated_camera_parameters.txt``). The camera of
+the output images is written beside them (docs/images.md, "Image files and batches").
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import re
+import shutil
+import sys
+import time
+from collections.abc import Callable, Iterable, Sequence
+from concurrent.futures import FIRST_COMPLETED, Future, ThreadPoolExecutor, wait
+from dataclasses import dataclass, field
+from pathlib import Path, PurePath
+from typing import Any
+
+import numpy as np
+
+from .._atomic import atomic_write
+from ..camera import Camera
+from ..formats import FormatError, get
+from ..formats._io import dumps, read_all, read_all_as
+from .files import IMAGE_EXTENSIONS, ImageFileError, image_format, read_image, write_image
+from .remap import BORDERS, INTERPOLATIONS, distort_image, undistort_image
+
+#: Images in flight at once by default, at most: each holds its input and its output
+#: (about 150 MB for 24 MP RGB), and past four the decoders, the encoders and the
+#: kernel's own threads, which all release the GIL, already keep the cores busy.
+MAX_DEFAULT_JOBS = 4
+FITS = ("same", "crop", "full")
+#: The output camera's format where the input's cannot be written (or there is none).
+DEFAULT_CAMERA_FORMAT = "opencv-yaml"
+#: COLMAP's pixel origin is the corner of the first pixel, lensdist's (OpenCV's) its centre.
+COLMAP_ORIGIN = 0.5
+
+
+# --- one image ------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class ImageTask:
+    """One image of a batch: everything :func:`process_image` needs, picklable."""
+
+    source: str
+    output: str
+    camera: Camera
+    new_camera: Camera
+    undistort: bool
+    interpolation: str = "bilinear"
+    border: str = "constant"
+    fill: float = 0.0
+    threads: int | None = None
+    overwrite: bool = False
+
+
+@dataclass(frozen=True)
+class ImageOutcome:
+    """What became of one :class:`ImageTask`: "written", "skipped" (its output exists)
+    or "failed" with a one-line ``error`` naming the file."""
+
+    source: str
+    output: str
+    status: str
+    error: str = ""
+    seconds: float = 0.0
+
+
+def one_line(e: BaseException, path: str) -> str:
+    """An exception as one line that names ``path``."""
+    text = " ".join(str(e).split()) or type(e).__name__
+    if isinstance(e, OSError) and e.strerror and not isinstance(e, ImageFileError):
+        text = e.strerror
+    if path not in text:
+        text = f"{path}: {text}"
+    return text
+
+
+def _check_size(task: ImageTask, image: Any, meta: Any) -> None:
+    expected = task.camera.size if task.undistort else task.new_camera.size
+    h, w = np.shape(image)[:2]
+    if (w, h) == expected:
+        return
+    what = "camera" if task.undistort else "camera of the undistorted images (new_camera)"
+    hint = ""
+    if (h, w) == expected:
+        o = meta.orientation
+        hint = (
+            " — the frame turned by 90°: lensdist works on the stored pixels and does not "
+            f"apply EXIF orientation{f' ({o})' if o else ''}"
+        )
+    raise ImageFileError(
+        task.source,
+        f"the image is {w} × {h} pixels but the {what} is {expected[0]} × {expected[1]}{hint}",
+    )
+
+
+def process_image(task: ImageTask) -> ImageOutcome:
+    """Runs one task; never raises an ``Exception`` (a failure is an outcome)."""
+    start = time.perf_counter()
+    try:
+        if not task.overwrite and os.path.lexists(task.output):
+            return ImageOutcome(task.source, task.output, "skipped")
+        image_format(task.output)  # an unwritable ending fails before any work
+        image, meta = read_image(task.source)
+        _check_size(task, image, meta)
+        kw: dict[str, Any] = dict(
+            interpolation=task.interpolation,
+            border=task.border,
+            fill=task.fill,
+            threads=task.threads,
+        )
+        if task.undistort:
+            out = undistort_image(image, task.camera, task.new_camera, **kw)
+        else:
+            out = distort_image(image, task.camera, task.new_camera, **kw)
+        write_image(task.output, out, meta)
+    except Exception as e:
+        return ImageOutcome(
+            task.source,
+            task.output,
+            "failed",
+            one_line(e, task.source),
+            time.perf_counter() - start,
+        )
+    return ImageOutcome(task.source, task.output, "written", "", time.perf_counter() - start)
+
+
+# --- the result -----------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class BatchResult:
+    """A batch's outcome: the output files ``written`` and ``skipped`` (they existed),
+    the inputs that ``failed`` with a one-line reason each, the camera files written
+    beside the outputs, the wall time, and ``notes`` (e.g. points of a COLMAP model that
+    have no ideal position)."""
+
+    written: tuple[str, ...]
+    skipped: tuple[str, ...]
+    failed: tuple[tuple[str, str], ...]
+    cameras: tuple[str, ...]
+    seconds: float
+    notes: tuple[str, ...] = ()
+
+    @property
+    def ok(self) -> bool:
+        return not self.failed
+
+    @property
+    def n_images(self) -> int:
+        return len(self.written) + len(self.skipped) + len(self.failed)
+
+    @property
+    def images_per_second(self) -> float:
+        """Images written per second of the batch's wall time."""
+        return len(self.written) / self.seconds if self.seconds > 0 else math.inf
+
+    def summary(self) -> str:
+        return (
+            f"written {len(self.written)}, skipped {len(self.skipped)}, failed "
+            f"{len(self.failed)} of {self.n_images} images in {self.seconds:.2f} s "
+            f"({self.images_per_second:.3g} images/s)"
+        )
+
+
+# --- cameras of the images ------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class _Source:
+    """Where the images' cameras come from: one camera for all, or a project's mapping
+    from image names to cameras."""
+
+    kind: str  # "camera", "colmap", "metashape", "pix4d"
+    camera: Camera | None = None
+    by_image: dict[str, Camera] = field(default_factory=dict)
+    path: Path | None = None
+    format: str | None = None
+    colmap_dir: Path | None = None
+
+    def lookup(self, image: str) -> Camera:
+        if self.camera is not None:
+            return self.camera
+        return _match(self, image)
+
+
+def _match(src: _Source, image: str) -> Camera:
+    """The project camera of ``image``: the listed name that is the longest tail of its
+    path (COLMAP's "sub dir/a.jpg", Metashape's "a.jpg"), else the one whose stem is the
+    file's stem (Metashape labels without an ending: "DSC_0001" for DSC_0001.JPG)."""
+    parts = PurePath(os.path.abspath(image)).parts
+    stem = PurePath(image).stem
+    best: list[tuple[int, str]] = []
+    for name in src.by_image:
+        np_ = PurePath(name.replace("\\", "/")).parts
+        if np_ and tuple(parts[-len(np_) :]) == np_:
+            best.append((len(np_), name))
+    if best:
+        top = max(n for n, _ in best)
+        names = [name for n, name in best if n == top]
+    else:
+        names = [
+            name
+            for name in src.by_image
+            if name == stem or PurePath(name.replace("\\", "/")).stem == stem
+        ]
+    cams = {id(src.by_image[n]): src.by_image[n] for n in names}
+    if len(cams) == 1:
+        return next(iter(cams.values()))
+    where = f"{src.path}"
+    if not names:
+        listed = list(src.by_image)
+        raise ImageFileError(
+            image,
+            f"not in the project {where} ({len(listed)} images, e.g. {listed[:3]}): no camera",
+        )
+    raise ImageFileError(image, f"matches several images of {where} {names[:4]}: ambiguous")
+
+
+def _source(camera_or_project: Any) -> _Source:
+    from ..formats.colmap import colmap_image_cameras
+    from ..formats.metashape import metashape_image_cameras
+    from ..formats.pix4d import pix4d_image_cameras
+
+    if isinstance(camera_or_project, Camera):
+        fmt = (camera_or_project.source or {}).get("format")
+        return _Source("camera", camera=camera_or_project, format=fmt)
+    if not isinstance(camera_or_project, str | os.PathLike):
+        raise TypeError(
+            "camera_or_project: expected an ld.Camera or the path of a camera or project "
+            f"file, got {type(camera_or_project).__name__}"
+        )
+    spec = os.fspath(camera_or_project)
+    p = Path(spec)
+    if p.is_dir():
+        # A COLMAP model folder; its cameras file may be text or binary.
+        fmt = "colmap" if (p / "cameras.txt").exists() else "colmap-bin"
+        return _Source("colmap", by_image=colmap_image_cameras(p), path=p, format=fmt, colmap_dir=p)
+    if "#" in spec and not p.exists():
+        from ..formats._io import read
+
+        cam = read(spec)
+        return _Source(
+            "camera",
+            camera=cam,
+            path=Path(spec.rsplit("#", 1)[0]),
+            format=(cam.source or {}).get("format"),
+        )
+    f, cams = read_all_as(p)
+    if f.name == "metashape-project":
+        return _Source("metashape", by_image=metashape_image_cameras(p), path=p, format=f.name)
+    if f.name == "pix4d-txt":
+        return _Source("pix4d", by_image=pix4d_image_cameras(p), path=p, format=f.name)
+    if f.name in ("colmap", "colmap-bin") and (p.parent / "images.txt").exists():
+        return _Source(
+            "colmap",
+            by_image=colmap_image_cameras(p.parent),
+            path=p,
+            format=f.name,
+            colmap_dir=p.parent,
+        )
+    if len(cams) > 1:
+        raise FormatError(
+            p,
+            f"holds {len(cams)} cameras {list(cams)[:10]} and no image list: name one "
+            "(FILE#NAME), or give a project (Metashape cameras.xml, COLMAP model)",
+        )
+    return _Source("camera", camera=next(iter(cams.values())), path=p, format=f.name)
+
+
+def _project_cameras(src: _Source) -> dict[str, Camera]:
+    """Every distinct camera of the source by name (COLMAP: by camera id)."""
+    if src.camera is not None:
+        return {src.camera.name or "camera": src.camera}
+    if src.kind == "colmap":
+        assert src.colmap_dir is not None
+        d = src.colmap_dir
+        path = d / "cameras.txt" if (d / "cameras.txt").exists() else d / "cameras.bin"
+        return read_all(path)
+    out: dict[str, Camera] = {}
+    for cam in src.by_image.values():
+        out.setdefault(cam.name or "camera", cam)
+    return out
+
+
+def _fitted(camera: Camera, spec: Any) -> Camera:
+    """The pinhole camera of the undistorted images."""
+    if isinstance(spec, Camera):
+        if spec.model is not None:
+            raise ValueError("new_camera must be a pinhole camera (no model): new.pinhole()")
+        return spec
+    if spec == "same":
+        return camera.pinhole()
+    if spec in FITS:
+        try:
+            from .new_camera import new_camera
+        except ImportError:
+            raise ValueError(
+                f"new_camera={spec!r} needs ld.new_camera, which this build lacks; use "
+                "'same' or an ld.Camera"
+            ) from None
+        out: Camera = new_camera(camera, fit=spec)
+        return out
+    raise ValueError(f"new_camera: expected {FITS} or a pinhole ld.Camera, got {spec!r}")
+
+
+# --- the batch ------------------------------------------------------------------------
+
+
+def image_paths(paths: str | os.PathLike[str] | Iterable[str | os.PathLike[str]]) -> list[str]:
+    """``paths`` with each folder replaced by its JPEG, PNG and TIFF files (sorted; hidden
+    files, such as an interrupted write's temporary file, left out)."""
+    items = [paths] if isinstance(paths, str | os.PathLike) else list(paths)
+    out: list[str] = []
+    for item in items:
+        p = os.fspath(item)
+        if os.path.isdir(p):
+            out.extend(
+                os.path.join(p, n)
+                for n in sorted(os.listdir(p))
+                if not n.startswith(".")
+                and os.path.splitext(n)[1].lower() in IMAGE_EXTENSIONS
+                and os.path.isfile(os.path.join(p, n))
+            )
+        else:
+            out.append(p)
+    return out
+
+
+def _camera_files(
+    src: _Source,
+    out_cams: dict[str, Camera],
+    camera_format: str | None,
+    out_dir: str,
+) -> list[tuple[str, bytes]]:
+    """(path, content) of the camera files of the outputs."""
+    fmt_name = camera_format
+    if fmt_name is None:
+        fmt_name = src.format if src.format and get(src.format).writable else None
+        fmt_name = fmt_name or DEFAULT_CAMERA_FORMAT
+    f = get(fmt_name)
+    if not f.writable:
+        raise ValueError(f"camera_format: format {f.name!r} is read-only")
+
+    def encode(text: str) -> bytes:
+        return text.encode("latin-1" if f.binary else "utf-8")
+
+    ext = f.extensions[0]
+    if not ext.startswith("."):
+        # A format whose file has a fixed name (cameras.txt, cameras.json): one file.
+        if len(out_cams) > 1 and not f.multi:
+            raise ValueError(
+                f"camera_format {f.name!r} holds one camera; the project has {len(out_cams)}"
+            )
+        return [(os.path.join(out_dir, ext), encode(dumps(out_cams, f.name)))]
+    if len(out_cams) == 1:
+        return [(os.path.join(out_dir, "camera" + ext), encode(dumps(out_cams, f.name)))]
+    files = []
+    used: set[str] = set()
+    for name, cam in out_cams.items():
+        base = re.sub(r"[^\w.-]+", "_", name).strip("._") or "camera"
+        stem, i = base, 1
+        while stem.lower() in used:
+            i += 1
+            stem = f"{base}-{i}"
+        used.add(stem.lower())
+        files.append((os.path.join(out_dir, stem + ext), encode(dumps({name: cam}, f.name))))
+    return files
+
+
+def _colmap_images(
+    src: _Source, cams: dict[str, Camera], news: dict[str, Camera], undistort: bool
+) -> tuple[bytes, int]:
+    """COLMAP's images.txt for the outputs: poses as they were; with ``undistort``, every
+    2-D point moved to its ideal position in the new camera (a point with none keeps its
+    position and is counted)."""
+    assert src.colmap_dir is not None
+    path = src.colmap_dir / "images.txt"
+    text = path.read_text(encoding="utf-8-sig", errors="surrogateescape")
+    if not undistort:
+        return text.encode("utf-8", "surrogateescape"), 0
+    lines = text.splitlines()
+    out: list[str] = []
+    bad = 0
+    i = 0
+    while i < len(lines):
+        line = lines[i]
+        out.append(line)
+        i += 1
+        s = line.strip()
+        if not s or s.startswith("#"):
+            continue
+        cid = s.split(maxsplit=9)[8]
+        if i >= len(lines):
+            break
+        fields = lines[i].split()
+        i += 1
+        if not fields:
+            out.append(lines[i - 1])
+            continue
+        if len(fields) % 3:
+            raise FormatError(path, "expected POINTS2D as X Y POINT3D_ID triples", line=i)
+        xy = np.array([[float(fields[j]), float(fields[j + 1])] for j in range(0, len(fields), 3)])
+        uv = cams[cid].undistort_pixels(xy - COLMAP_ORIGIN, news[cid])
+        moved = np.asarray(uv) + COLMAP_ORIGIN
+        ok = np.isfinite(moved).all(axis=1)
+        bad += int((~ok).sum())
+        moved[~ok] = xy[~ok]
+        for k in range(len(moved)):
+            fields[3 * k] = repr(float(moved[k, 0]))
+            fields[3 * k + 1] = repr(float(moved[k, 1]))
+        out.append(" ".join(fields))
+    return ("\n".join(out) + "\n").encode("utf-8", "surrogateescape"), bad
+
+
+def _write_camera_files(files: list[tuple[str, bytes]], overwrite: bool) -> None:
+    for path, data in files:
+        if not overwrite and os.path.exists(path):
+            with open(path, "rb") as fh:
+                if fh.read() != data:
+                    raise ValueError(
+                        f"{path} exists and describes other output cameras (the images "
+                        "there were made for it): use overwrite=True (--overwrite) or "
+                        "another output folder"
+                    )
+            continue
+        with atomic_write(path, "wb") as fb:
+            fb.write(data)
+
+
+def _run_local(
+    tasks: Sequence[ImageTask], jobs: int, done: Callable[[int, ImageOutcome], None]
+) -> None:
+    if jobs == 1 or len(tasks) <= 1:
+        for i, t in enumerate(tasks):
+            done(i, process_image(t))
+        return
+    with ThreadPoolExecutor(max_workers=jobs, thread_name_prefix="lensdist-image") as ex:
+        pending: dict[Future[ImageOutcome], int] = {}
+        queue = iter(enumerate(tasks))
+        try:
+            # Keep 2 × jobs submitted, not all: an interrupt then waits for few.
+            for i, t in queue:
+                pending[ex.submit(process_image, t)] = i
+                if len(pending) >= 2 * jobs:
+                    break
+            while pending:
+                finished, _ = wait(pending, return_when=FIRST_COMPLETED)
+                for fut in finished:
+                    done(pending.pop(fut), fut.result())
+                    for i, t in queue:
+                        pending[ex.submit(process_image, t)] = i
+                        break
+        except BaseException:
+            for fut in pending:
+                fut.cancel()
+            raise
+
+
+def _progress(total: int, enabled: bool, desc: str) -> Any:
+    from tqdm import tqdm
+
+    return tqdm(
+        total=total,
+        unit="img",
+        desc=desc,
+        file=sys.stderr,
+        disable=not enabled,
+        dynamic_ncols=True,
+        smoothing=0.1,
+    )
+
+
+def _batch(
+    undistort: bool,
+    paths: Any,
+    camera_or_project: Any,
+    out_dir: str | os.PathLike[str],
+    *,
+    new_camera: Any,
+    interpolation: str,
+    border: str,
+    fill: float,
+    jobs: int | None,
+    overwrite: bool,
+    camera_format: str | None,
+    client: Any,
+    progress: bool,
+    threads_per_job: int | None,
+) -> BatchResult:
+    start = time.perf_counter()
+    if interpolation not in INTERPOLATIONS:
+        raise ValueError(f"interpolation: expected one of {INTERPOLATIONS}, got {interpolation!r}")
+    if border not in BORDERS:
+        raise ValueError(f"border: expected one of {BORDERS}, got {border!r}")
+    if jobs is not None and (not isinstance(jobs, int) or jobs < 1):
+        raise ValueError(f"jobs: expected a positive whole number, got {jobs!r}")
+    if threads_per_job is not None and (
+        not isinstance(threads_per_job, int) or threads_per_job < 1
+    ):
+        raise ValueError(
+            f"threads_per_job: expected a positive whole number, got {threads_per_job!r}"
+        )
+    if camera_format is not None:
+        get(camera_format)  # an unknown name fails before any work
+    files = image_paths(paths)
+    if not files:
+        raise ValueError("no images: give image files or folders holding JPEG, PNG or TIFF")
+    out = os.fspath(out_dir)
+    if os.path.exists(out) and not os.path.isdir(out):
+        raise ValueError(f"{out}: the output folder is a file")
+    src = _source(camera_or_project)
+
+    # Outputs under the inputs' names: two inputs of one name, or an output that is its
+    # input, are refused before anything is written.
+    outputs = [os.path.join(out, os.path.basename(f)) for f in files]
+    seen: dict[str, str] = {}
+    for f, o in zip(files, outputs, strict=True):
+        key = os.path.normcase(os.path.abspath(o))
+        if key in seen:
+            raise ValueError(f"{f} and {seen[key]} would both be written as {o}")
+        seen[key] = f
+        if os.path.exists(f) and os.path.exists(o) and os.path.samefile(f, o):
+            raise ValueError(f"{o} is its own input: give another output folder")
+
+    # Each distinct camera's new camera once (cameras are equal by value, whichever
+    # reading of the project they come from).
+    news: dict[Camera, Camera] = {}
+
+    def new_for(cam: Camera) -> Camera:
+        if cam not in news:
+            news[cam] = _fitted(cam, new_camera)
+        return news[cam]
+
+    cpu = os.cpu_count() or 1
+    n_jobs = jobs if jobs is not None else min(MAX_DEFAULT_JOBS, cpu)
+    if threads_per_job is not None:
+        threads = threads_per_job
+    elif client is not None:
+        threads = 1  # a Dask worker runs as many tasks at once as it has threads
+    else:
+        threads = max(1, cpu // n_jobs)
+
+    tasks: list[ImageTask | None] = []
+    early: dict[int, ImageOutcome] = {}
+    for i, (f, o) in enumerate(zip(files, outputs, strict=True)):
+        try:
+            cam = src.lookup(f)
+        except ImageFileError as e:
+            early[i] = ImageOutcome(f, o, "failed", one_line(e, f))
+            tasks.append(None)
+            continue
+        # A cluster's workers need paths that do not depend on this process's folder.
+        far = client is not None
+        tasks.append(
+            ImageTask(
+                source=os.path.abspath(f) if far else f,
+                output=os.path.abspath(o) if far else o,
+                camera=cam,
+                new_camera=new_for(cam),
+                undistort=undistort,
+                interpolation=interpolation,
+                border=border,
+                fill=float(fill),
+                threads=threads,
+                overwrite=overwrite,
+            )
+        )
+
+    # The cameras of the outputs, beside them, before the images (an interrupted batch
+    # has them too; a rerun with other cameras is refused instead of mixing the two).
+    os.makedirs(out, exist_ok=True)
+    project = _project_cameras(src)
+    out_cams = {n: new_for(c) if undistort else c for n, c in project.items()}
+    cam_files = _camera_files(src, out_cams, camera_format, out)
+    notes: list[str] = []
+    colmap_out = src.kind == "colmap" and (camera_format or src.format) in ("colmap", "colmap-bin")
+    if colmap_out:
+        data, bad = _colmap_images(
+            src, project, {n: new_for(c) for n, c in project.items()}, undistort
+        )
+        cam_files.append((os.path.join(out, "images.txt"), data))
+        if bad:
+            notes.append(
+                f"{bad} 2-D point(s) of images.txt have no ideal position: kept as they were"
+            )
+    _write_camera_files(cam_files, overwrite)
+    if colmap_out:
+        assert src.colmap_dir is not None
+        points = src.colmap_dir / "points3D.txt"
+        target = os.path.join(out, "points3D.txt")
+        if points.exists() and (overwrite or not os.path.exists(target)):
+            with atomic_write(target, "wb") as fb, open(points, "rb") as fin:
+                shutil.copyfileobj(fin, fb)
+            cam_files.append((target, b""))
+
+    outcomes: list[ImageOutcome | None] = [early.get(i) for i in range(len(tasks))]
+    work = [(i, t) for i, t in enumerate(tasks) if t is not None]
+    bar = _progress(len(tasks), progress, "undistort" if undistort else "distort")
+    try:
+        bar.update(len(early))
+        n_failed = len(early)
+
+        def done(k: int, outcome: ImageOutcome) -> None:
+            nonlocal n_failed
+            outcomes[work[k][0]] = outcome
+            if outcome.status == "failed":
+                n_failed += 1
+                bar.set_postfix(failed=n_failed, refresh=False)
+            bar.update(1)
+
+        todo = [t for _, t in work]
+        if client is not None:
+            from .cluster import run_on_client
+
+            run_on_client(client, todo, done)
+        else:
+            _run_local(todo, n_jobs, done)
+    finally:
+        bar.close()
+
+    # Reported under the paths as given, in their order, whatever order they finished in.
+    final = [(f, o, r) for f, o, r in zip(files, outputs, outcomes, strict=True) if r]
+    return BatchResult(
+        written=tuple(o for _, o, r in final if r.status == "written"),
+        skipped=tuple(o for _, o, r in final if r.status == "skipped"),
+        failed=tuple((f, r.error) for f, _, r in final if r.status == "failed"),
+        cameras=tuple(p for p, _ in cam_files),
+        seconds=time.perf_counter() - start,
+        notes=tuple(notes),
+    )
+
+
+def undistort_images(
+    paths: Any,
+    camera_or_project: Any,
+    out_dir: str | os.PathLike[str],
+    *,
+    new_camera: Any = "same",
+    interpolation: str = "bilinear",
+    border: str = "constant",
+    fill: float = 0,
+    jobs: int | None = None,
+    overwrite: bool = False,
+    camera_format: str | None = None,
+    client: Any = None,
+    progress: bool = False,
+    threads_per_job: int | None = None,
+) -> BatchResult:
+    """Undistorts image files (``paths``: files and folders of JPEG/PNG/TIFF) into
+    ``out_dir``, each under its own name and format, with the input's metadata.
+
+    ``camera_or_project``: an ``ld.Camera``, a camera file (``FILE#NAME`` for one of
+    several), or a project mapping images to cameras (Metashape ``cameras.xml``, a COLMAP
+    model folder or its ``cameras.txt`` beside ``images.txt``, Pix4D's
+    ``calibrated_camera_parameters.txt``). ``new_camera``: "same" (the camera's K, no
+    distortion), "crop" or "full" (``ld.new_camera``), or a pinhole ``ld.Camera``.
+
+    An existing output is skipped unless ``overwrite`` (so a rerun resumes); an image
+    that fails is listed in ``failed`` and the rest go on. The pinhole camera of the
+    outputs is written beside them in ``camera_format`` (default: the input's format when
+    writable, else opencv-yaml). ``jobs`` images at once on threads (default
+    min(4, cores)), each resampled on ``threads_per_job`` threads (default cores / jobs);
+    ``client``: a ``dask.distributed.Client`` that runs one task per image instead.
+    ``progress``: a tqdm bar (images/s, ETA) on stderr."""
+    return _batch(
+        True,
+        paths,
+        camera_or_project,
+        out_dir,
+        new_camera=new_camera,
+        interpolation=interpolation,
+        border=border,
+        fill=fill,
+        jobs=jobs,
+        overwrite=overwrite,
+        camera_format=camera_format,
+        client=client,
+        progress=progress,
+        threads_per_job=threads_per_job,
+    )
+
+
+def distort_images(
+    paths: Any,
+    camera_or_project: Any,
+    out_dir: str | os.PathLike[str],
+    *,
+    new_camera: Any = "same",
+    interpolation: str = "bilinear",
+    border: str = "constant",
+    fill: float = 0,
+    jobs: int | None = None,
+    overwrite: bool = False,
+    camera_format: str | None = None,
+    client: Any = None,
+    progress: bool = False,
+    threads_per_job: int | None = None,
+) -> BatchResult:
+    """The inverse of :func:`undistort_images`: ``paths`` are undistorted images taken by
+    the pinhole ``new_camera`` ("same", "crop", "full" or an ``ld.Camera``, as there),
+    written as ``camera``'s distorted images; the camera written beside them is the
+    distorted camera itself. Everything else as :func:`undistort_images`."""
+    return _batch(
+        False,
+        paths,
+        camera_or_project,
+        out_dir,
+        new_camera=new_camera,
+        interpolation=interpolation,
+        border=border,
+        fill=fill,
+        jobs=jobs,
+        overwrite=overwrite,
+        camera_format=camera_format,
+        client=client,
+        progress=progress,
+        threads_per_job=threads_per_job,
+    )
+
+
+__all__ = [
+    "BatchResult",
+    "ImageOutcome",
+    "ImageTask",
+    "distort_images",
+    "image_paths",
+    "process_image",
+    "undistort_images",
+]

@@ -1,0 +1,578 @@
+"""Image files: ``ld.read_image`` and ``ld.write_image`` for JPEG, PNG and TIFF, with the
+metadata a photograph carries (EXIF, ICC profile, XMP, resolution) kept through a round
+trip. docs/images.md ("Image files and batches") lists what each format keeps.
+
+* JPEG and PNG go through Pillow; TIFF through tifffile (uint8, uint16 and float32, 1 to 4
+  channels), falling back to Pillow or OpenCV for compressions tifffile cannot decode
+  without ``imagecodecs`` (LZW, which OpenCV writes by default).
+* Pillow reads a 16-bit colour PNG as 8 bits without a word. Such files are refused
+  unless OpenCV is installed (which reads them exactly), and written by a small encoder
+  here (PNG's format is plain zlib), so 16-bit colour is never truncated silently.
+* The pixels are the stored ones: EXIF Orientation is kept as a tag, not applied, since a
+  calibration describes the sensor's pixel grid and viewers rotate the result alike.
+* Writes are atomic (a temporary file beside the target, fsynced, then renamed).
+"""
+
+from __future__ import annotations
+
+import os
+import struct
+import zlib
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from .._atomic import atomic_path
+
+#: File endings → format. Output files take their format from their ending; input files
+#: are recognized by their first bytes, whatever their name.
+IMAGE_EXTENSIONS = {
+    ".jpg": "jpeg",
+    ".jpeg": "jpeg",
+    ".png": "png",
+    ".tif": "tiff",
+    ".tiff": "tiff",
+}
+DTYPES = (np.uint8, np.uint16, np.float32)
+#: JPEG quality of an image that does not come from a JPEG (or when ``quality`` is not
+#: "keep"): high enough that the re-encoding costs less than the resampling.
+DEFAULT_JPEG_QUALITY = 95
+#: The TIFF compressions written as the input had them; any other (LZW, JPEG, PackBits…)
+#: is written Deflate, which tifffile encodes without ``imagecodecs`` and every reader
+#: decodes.
+TIFF_COMPRESSIONS = ("none", "zlib", "lzma")
+DEFAULT_TIFF_COMPRESSION = "zlib"
+#: PNG text keys Pillow shows as text but that are XMP, written back as XMP.
+XMP_KEY = "XML:com.adobe.xmp"
+PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
+#: PNG colour types by channel count (grey, grey + alpha, RGB, RGBA).
+PNG_COLOUR = {1: 0, 2: 4, 3: 2, 4: 6}
+ZLIB_LEVEL = 6
+INCH_CM = 2.54
+
+
+class ImageFileError(ValueError):
+    """An image file that cannot be read or written as asked; the message names it."""
+
+    def __init__(self, path: str | os.PathLike[str], message: str) -> None:
+        super().__init__(f"{os.fspath(path)}: {message}")
+        self.path = os.fspath(path)
+
+
+@dataclass(frozen=True)
+class JpegEncoding:
+    """How a JPEG was encoded, to encode its successor alike: the quantization tables
+    (``quality="keep"``), Pillow's chroma subsampling code (0 = 4:4:4, 1 = 4:2:2,
+    2 = 4:2:0, -1 = none or unknown) and whether it was progressive."""
+
+    qtables: tuple[tuple[int, ...], ...]
+    subsampling: int
+    progressive: bool
+
+
+@dataclass(frozen=True)
+class ImageMeta:
+    """What an image file holds besides its pixels, as :func:`read_image` found it and
+    :func:`write_image` writes it back (into a file of any of the three formats).
+
+    ``exif`` is the EXIF block as JPEG's APP1 holds it (``b"Exif\\0\\0"`` and a small
+    TIFF); ``icc_profile`` and ``xmp`` the raw bytes; ``dpi`` the resolution; ``text``
+    PNG's text chunks and ``comment`` JPEG's COM segment; ``jpeg`` the encoding of a JPEG
+    input; ``compression`` a TIFF input's compression ("none", "zlib", "lzma", or the
+    name of another tifffile compression)."""
+
+    format: str
+    exif: bytes | None = None
+    icc_profile: bytes | None = None
+    xmp: bytes | None = None
+    dpi: tuple[float, float] | None = None
+    text: tuple[tuple[str, str], ...] = ()
+    comment: bytes | None = None
+    jpeg: JpegEncoding | None = None
+    compression: str | None = None
+
+    @property
+    def orientation(self) -> int | None:
+        """The EXIF Orientation tag (1–8), not applied to the pixels."""
+        from . import _exif
+
+        return _exif.orientation(self.exif)
+
+
+# --- reading ------------------------------------------------------------------------
+
+
+def sniff(path: str | os.PathLike[str]) -> str:
+    """ "jpeg", "png" or "tiff" from the file's first bytes."""
+    try:
+        with open(path, "rb") as f:
+            head = f.read(8)
+    except IsADirectoryError:
+        raise ImageFileError(path, "is a directory, not an image") from None
+    except OSError as e:
+        raise ImageFileError(path, f"cannot read: {e.strerror or e}") from None
+    if head.startswith(b"\xff\xd8\xff"):
+        return "jpeg"
+    if head.startswith(PNG_SIGNATURE):
+        return "png"
+    if head[:4] in (b"II*\0", b"MM\0*", b"II+\0", b"MM\0+"):
+        return "tiff"
+    if not head:
+        raise ImageFileError(path, "is empty")
+    raise ImageFileError(path, "not a JPEG, PNG or TIFF file")
+
+
+def read_image(path: str | os.PathLike[str]) -> tuple[NDArray[Any], ImageMeta]:
+    """The pixels of a JPEG, PNG or TIFF file — (H, W) or (H, W, C), uint8, uint16 or
+    float32, as stored (EXIF Orientation not applied) — and its :class:`ImageMeta`.
+    Errors (missing, truncated, unsupported) are :class:`ImageFileError` naming the file."""
+    fmt = sniff(path)
+    if fmt == "tiff":
+        return _read_tiff(path)
+    return _read_pillow(path, fmt)
+
+
+def _read_pillow(path: str | os.PathLike[str], fmt: str) -> tuple[NDArray[Any], ImageMeta]:
+    from PIL import Image, JpegImagePlugin
+
+    try:
+        with Image.open(path) as im:
+            info = dict(im.info)
+            wide = fmt == "png" and _png_wide_colour(path)
+            if wide:
+                arr = _read_png16_cv2(path)
+            else:
+                im.load()
+                arr = _pillow_array(im, path)
+            jpeg = None
+            if fmt == "jpeg":
+                q = getattr(im, "quantization", None) or {}
+                jpeg = JpegEncoding(
+                    qtables=tuple(tuple(int(v) for v in q[k]) for k in sorted(q)),
+                    subsampling=int(JpegImagePlugin.get_sampling(im)) if im.mode != "L" else -1,
+                    progressive=bool(info.get("progressive") or info.get("progression")),
+                )
+            text = tuple(
+                (str(k), str(v))
+                for k, v in (getattr(im, "text", None) or {}).items()
+                if k != XMP_KEY
+            )
+    except ImageFileError:
+        raise
+    except (OSError, ValueError, SyntaxError, Image.DecompressionBombError) as e:
+        raise ImageFileError(path, f"cannot decode this {fmt.upper()} file ({e})") from None
+    xmp = info.get("xmp") or info.get(XMP_KEY)  # PNG's iTXt, as Pillow before 11 showed it
+    if isinstance(xmp, str):
+        xmp = xmp.encode("utf-8")
+    comment = info.get("comment")
+    if isinstance(comment, str):
+        comment = comment.encode("utf-8")
+    meta = ImageMeta(
+        format=fmt,
+        exif=info.get("exif") or None,
+        icc_profile=info.get("icc_profile") or None,
+        xmp=xmp or None,
+        dpi=_dpi(info.get("dpi")),
+        text=text,
+        comment=comment or None,
+        jpeg=jpeg,
+    )
+    return arr, meta
+
+
+def _dpi(v: Any) -> tuple[float, float] | None:
+    try:
+        x, y = (float(d) for d in v)
+    except (TypeError, ValueError):
+        return None
+    return (x, y) if x > 0 and y > 0 else None
+
+
+def _pillow_array(im: Any, path: str | os.PathLike[str]) -> NDArray[Any]:
+    mode = im.mode
+    if mode in ("L", "LA", "RGB", "RGBA"):
+        return np.array(im)
+    if mode.startswith("I;16"):
+        return np.array(im).astype(np.uint16, copy=False)
+    if mode == "1":
+        return np.array(im.convert("L"))
+    if mode in ("P", "PA"):
+        # A palette is not an intensity: resampling needs the colours it stands for.
+        alpha = mode == "PA" or "transparency" in im.info
+        return np.array(im.convert("RGBA" if alpha else "RGB"))
+    if mode == "I":
+        a = np.array(im)
+        if a.size and (a.min() < 0 or a.max() > np.iinfo(np.uint16).max):
+            raise ImageFileError(path, "32-bit integer samples: lensdist reads up to 16 bits")
+        return a.astype(np.uint16)
+    if mode == "F":
+        return np.array(im).astype(np.float32, copy=False)
+    raise ImageFileError(
+        path, f"Pillow mode {mode!r} is not supported (grey, RGB, with or without alpha)"
+    )
+
+
+def _png_wide_colour(path: str | os.PathLike[str]) -> bool:
+    """Whether a PNG is 16-bit colour (or grey + alpha), which Pillow truncates to 8 bits."""
+    with open(path, "rb") as f:
+        head = f.read(33)
+    if len(head) < 33 or head[12:16] != b"IHDR":
+        return False
+    depth, colour = head[24], head[25]
+    return depth == 16 and colour in (2, 4, 6)
+
+
+def _cv2() -> Any:
+    try:
+        import cv2
+    except ImportError:
+        return None
+    return cv2
+
+
+def _read_png16_cv2(path: str | os.PathLike[str]) -> NDArray[Any]:
+    cv2 = _cv2()
+    if cv2 is None:
+        raise ImageFileError(
+            path,
+            "a 16-bit colour PNG, which Pillow reads only as 8 bits: install OpenCV "
+            "(pip install opencv-python-headless) to read it exactly, or use TIFF",
+        )
+    with open(path, "rb") as f:
+        head = f.read(33)
+    colour = head[25]
+    a = cv2.imread(os.fspath(path), cv2.IMREAD_UNCHANGED)
+    if a is None or a.dtype != np.uint16:
+        raise ImageFileError(path, "cannot decode this 16-bit PNG")
+    if a.ndim == 2:
+        return a
+    if colour == 4:  # OpenCV expands grey + alpha to BGRA
+        return np.ascontiguousarray(a[..., [0, 3]])
+    return np.ascontiguousarray(a[..., [2, 1, 0, 3][: a.shape[2]]])
+
+
+def _read_tiff(path: str | os.PathLike[str]) -> tuple[NDArray[Any], ImageMeta]:
+    import tifffile
+
+    from . import _exif
+
+    try:
+        with tifffile.TiffFile(path) as tif:
+            page = tif.pages[0]
+            photometric = getattr(page.photometric, "name", str(page.photometric))
+            if photometric not in ("MINISBLACK", "RGB"):
+                raise ImageFileError(
+                    path, f"photometric {photometric} is not supported (grey or RGB TIFF)"
+                )
+            axes = page.axes
+            if axes not in ("YX", "YXS", "SYX"):
+                raise ImageFileError(path, f"TIFF axes {axes} (expected a 2-D image)")
+            dtype = np.dtype(page.dtype) if page.dtype is not None else None
+            if dtype not in [np.dtype(d) for d in DTYPES]:
+                raise ImageFileError(
+                    path, f"{dtype} samples: lensdist reads uint8, uint16 and float32 images"
+                )
+            shape = (page.imagelength, page.imagewidth) + (
+                (page.samplesperpixel,) if page.samplesperpixel > 1 else ()
+            )
+            tags = page.tags
+            icc = tags.valueof(34675)
+            xmp = tags.valueof(700)
+            dpi = _tiff_dpi(tags)
+            compression = page.compression.name.lower()
+            with open(path, "rb") as fp:
+                ex = _exif.from_tiff(fp, page.offset)
+            try:
+                arr = page.asarray()
+            except ValueError as e:
+                if "imagecodecs" not in str(e):
+                    raise
+                arr = _read_tiff_fallback(path, shape, dtype, compression)
+            else:
+                if axes == "SYX":
+                    arr = np.moveaxis(arr, 0, -1)
+                arr = np.ascontiguousarray(arr.reshape(shape))
+    except ImageFileError:
+        raise
+    except (OSError, ValueError, KeyError, IndexError, struct.error, tifffile.TiffFileError) as e:
+        raise ImageFileError(path, f"cannot decode this TIFF file ({e})") from None
+    if isinstance(xmp, str):
+        xmp = xmp.encode("utf-8")
+    meta = ImageMeta(
+        format="tiff",
+        exif=None if ex.empty else _exif.to_block(ex),
+        icc_profile=bytes(icc) if icc else None,
+        xmp=bytes(xmp) if xmp else None,
+        dpi=dpi,
+        compression={"adobe_deflate": "zlib", "deflate": "zlib"}.get(compression, compression),
+    )
+    return arr, meta
+
+
+def _tiff_dpi(tags: Any) -> tuple[float, float] | None:
+    x, y, unit = tags.valueof(282), tags.valueof(283), tags.valueof(296)
+    if x is None or y is None:
+        return None
+    per = {2: 1.0, 3: INCH_CM}.get(int(unit if unit is not None else 2))
+    if per is None:
+        return None  # no absolute unit
+    try:
+        fx = x[0] / x[1] if isinstance(x, tuple) else float(x)
+        fy = y[0] / y[1] if isinstance(y, tuple) else float(y)
+    except ZeroDivisionError:
+        return None
+    return _dpi((fx * per, fy * per))
+
+
+def _read_tiff_fallback(
+    path: str | os.PathLike[str], shape: tuple[int, ...], dtype: np.dtype[Any], compression: str
+) -> NDArray[Any]:
+    """A TIFF whose compression tifffile decodes only with ``imagecodecs``: Pillow's
+    libtiff where it keeps the samples as they are, else OpenCV; each result is checked
+    against the file's own shape and sample type, so nothing is truncated silently."""
+    from PIL import Image
+
+    try:
+        with Image.open(path) as im:
+            arr = _pillow_array(im, path)
+        if arr.shape == shape and arr.dtype == dtype:
+            return arr
+    except (OSError, ValueError, ImageFileError):
+        pass
+    cv2 = _cv2()
+    if cv2 is not None:
+        a = cv2.imread(os.fspath(path), cv2.IMREAD_UNCHANGED)
+        if a is not None and a.ndim == 3:
+            a = a[..., [2, 1, 0, 3][: a.shape[2]]]
+        if a is not None and a.shape == shape and a.dtype == dtype:
+            return np.ascontiguousarray(a)
+    raise ImageFileError(
+        path,
+        f"{compression.upper()}-compressed {dtype} TIFF: reading it needs imagecodecs "
+        "(pip install imagecodecs) or OpenCV",
+    )
+
+
+# --- writing ------------------------------------------------------------------------
+
+
+def image_format(path: str | os.PathLike[str]) -> str:
+    """The format a file name asks for, from its ending."""
+    ext = Path(path).suffix.lower()
+    if ext not in IMAGE_EXTENSIONS:
+        raise ImageFileError(
+            path,
+            f"cannot tell the image format from {ext or 'no ending'!r}: expected "
+            f"{', '.join(IMAGE_EXTENSIONS)}",
+        )
+    return IMAGE_EXTENSIONS[ext]
+
+
+def write_image(
+    path: str | os.PathLike[str],
+    array: Any,
+    meta: ImageMeta | None = None,
+    *,
+    quality: int | str | None = None,
+) -> None:
+    """Writes ``array`` ((H, W) or (H, W, C) with C = 1…4; uint8, uint16 or float32) to
+    ``path`` in the format its ending names, atomically, with ``meta``'s EXIF, ICC
+    profile, XMP and resolution.
+
+    JPEG: uint8 grey or RGB. ``quality`` None means "keep" when ``meta`` comes from a JPEG
+    (its quantization tables and subsampling, as Pillow's ``quality="keep"``) and
+    :data:`DEFAULT_JPEG_QUALITY` otherwise; an int 1–100 sets it. PNG: uint8, or uint16
+    (16-bit colour written by lensdist's own encoder). TIFF: any of the three types; the
+    input's compression where it is one of :data:`TIFF_COMPRESSIONS`, else Deflate."""
+    fmt = image_format(path)
+    a = _checked(path, array, fmt)
+    with atomic_path(os.fspath(path)) as tmp:
+        try:
+            if fmt == "jpeg":
+                _write_jpeg(tmp, a, meta, quality)
+            elif fmt == "png":
+                _write_png(tmp, a, meta)
+            else:
+                _write_tiff(tmp, a, meta)
+        except (ValueError, TypeError, struct.error) as e:
+            raise ImageFileError(path, f"cannot write this {fmt.upper()} file ({e})") from None
+
+
+def _checked(path: str | os.PathLike[str], array: Any, fmt: str) -> NDArray[Any]:
+    a = np.asarray(array)
+    if a.ndim == 3 and a.shape[2] == 1:
+        a = a[..., 0]
+    if a.ndim not in (2, 3) or (a.ndim == 3 and not 1 <= a.shape[2] <= 4) or 0 in a.shape:
+        raise ImageFileError(path, f"expected an (H, W) or (H, W, 1…4) image, got {a.shape}")
+    if a.dtype not in [np.dtype(d) for d in DTYPES]:
+        raise ImageFileError(path, f"{a.dtype} samples: expected uint8, uint16 or float32")
+    channels = 1 if a.ndim == 2 else a.shape[2]
+    if fmt == "jpeg" and (a.dtype != np.uint8 or channels not in (1, 3)):
+        raise ImageFileError(
+            path,
+            f"JPEG holds 8-bit grey or RGB, not {channels} channel(s) of {a.dtype}: "
+            "write PNG or TIFF",
+        )
+    if fmt == "png" and a.dtype == np.float32:
+        raise ImageFileError(path, "PNG holds integers, not float32: write TIFF")
+    return np.ascontiguousarray(a)
+
+
+def _write_jpeg(tmp: str, a: NDArray[Any], meta: ImageMeta | None, quality: Any) -> None:
+    from PIL import Image
+
+    kw: dict[str, Any] = {}
+    keep = meta is not None and meta.jpeg is not None and meta.jpeg.qtables
+    if quality is None:
+        quality = "keep" if keep else DEFAULT_JPEG_QUALITY
+    if quality == "keep":
+        if not keep:
+            raise ValueError("quality='keep' needs the ImageMeta of a JPEG input")
+        assert meta is not None and meta.jpeg is not None
+        # Pillow's own "keep" works only on the JpegImageFile it read; these are the two
+        # settings it takes from it.
+        kw["qtables"] = [list(t) for t in meta.jpeg.qtables]
+        if meta.jpeg.subsampling >= 0 and a.ndim == 3:
+            kw["subsampling"] = meta.jpeg.subsampling
+    elif isinstance(quality, int) and not isinstance(quality, bool) and 1 <= quality <= 100:
+        kw["quality"] = quality
+    else:
+        raise ValueError(f"quality: expected 1 to 100, 'keep' or None, got {quality!r}")
+    if meta is not None:
+        if meta.jpeg is not None and meta.jpeg.progressive:
+            kw["progressive"] = True
+        _common_meta(kw, meta)
+        if meta.comment:
+            kw["comment"] = meta.comment
+    Image.fromarray(a).save(tmp, format="JPEG", **kw)
+
+
+def _common_meta(kw: dict[str, Any], meta: ImageMeta) -> None:
+    if meta.exif:
+        kw["exif"] = meta.exif
+    if meta.icc_profile:
+        kw["icc_profile"] = meta.icc_profile
+    if meta.xmp:
+        kw["xmp"] = meta.xmp
+    if meta.dpi:
+        kw["dpi"] = meta.dpi
+
+
+def _write_png(tmp: str, a: NDArray[Any], meta: ImageMeta | None) -> None:
+    if a.dtype == np.uint16 and a.ndim == 3:
+        _write_png16(tmp, a, meta)
+        return
+    from PIL import Image, PngImagePlugin
+
+    kw: dict[str, Any] = {}
+    info = PngImagePlugin.PngInfo()
+    if meta is not None:
+        _common_meta(kw, meta)
+        xmp = kw.pop("xmp", None)  # Pillow's PNG writer takes XMP as an iTXt chunk
+        for k, v in meta.text:
+            if v.isascii():
+                info.add_text(k, v)
+            else:
+                info.add_itxt(k, v)
+        if xmp:
+            info.add_itxt(XMP_KEY, xmp.decode("utf-8", "replace"), zip=False)
+    Image.fromarray(a).save(tmp, format="PNG", pnginfo=info, **kw)
+
+
+def _chunk(kind: bytes, data: bytes) -> bytes:
+    return struct.pack(">I", len(data)) + kind + data + struct.pack(">I", zlib.crc32(kind + data))
+
+
+def _write_png16(tmp: str, a: NDArray[np.uint16], meta: ImageMeta | None) -> None:
+    """A 16-bit colour PNG (Pillow has no such mode): rows with the Sub filter, which
+    NumPy computes whole, zlib-compressed; metadata chunks as Pillow writes them."""
+    from . import _exif
+
+    h, w, c = a.shape
+    raw = a.astype(">u2").view(np.uint8).reshape(h, w * c * 2)
+    bpp = 2 * c
+    filtered = np.empty((h, 1 + raw.shape[1]), np.uint8)
+    filtered[:, 0] = 1  # Sub: each byte minus the byte one pixel to its left
+    filtered[:, 1 : 1 + bpp] = raw[:, :bpp]
+    np.subtract(raw[:, bpp:], raw[:, :-bpp], out=filtered[:, 1 + bpp :])
+    chunks = [_chunk(b"IHDR", struct.pack(">IIBBBBB", w, h, 16, PNG_COLOUR[c], 0, 0, 0))]
+    if meta is not None:
+        if meta.icc_profile:
+            chunks.append(_chunk(b"iCCP", b"ICC Profile\0\0" + zlib.compress(meta.icc_profile)))
+        if meta.dpi:
+            ppm = [round(d / INCH_CM * 100) for d in meta.dpi]
+            chunks.append(_chunk(b"pHYs", struct.pack(">IIB", ppm[0], ppm[1], 1)))
+        if meta.exif:
+            block = meta.exif.removeprefix(_exif.EXIF_HEADER)
+            chunks.append(_chunk(b"eXIf", block))
+        for k, v in meta.text:
+            chunks.append(_chunk(b"iTXt", k.encode("latin-1") + b"\0\0\0\0\0" + v.encode("utf-8")))
+        if meta.xmp:
+            chunks.append(_chunk(b"iTXt", XMP_KEY.encode() + b"\0\0\0\0\0" + meta.xmp))
+    chunks.append(_chunk(b"IDAT", zlib.compress(filtered.tobytes(), ZLIB_LEVEL)))
+    chunks.append(_chunk(b"IEND", b""))
+    with open(tmp, "wb") as f:
+        f.write(PNG_SIGNATURE + b"".join(chunks))
+
+
+#: Past this many bytes tifffile writes BigTIFF, whose 8-byte IFDs the EXIF appender does
+#: not write: such files keep ICC, XMP and the first-IFD tags but not the EXIF sub-IFDs.
+CLASSIC_TIFF_BYTES = 2**32 - 2**25
+
+
+def _write_tiff(tmp: str, a: NDArray[Any], meta: ImageMeta | None) -> None:
+    import tifffile
+
+    from . import _exif
+
+    compression = DEFAULT_TIFF_COMPRESSION
+    if meta is not None and meta.format == "tiff" and meta.compression is not None:
+        compression = meta.compression if meta.compression in TIFF_COMPRESSIONS else "zlib"
+    channels = 1 if a.ndim == 2 else a.shape[2]
+    kw: dict[str, Any] = {
+        "photometric": "rgb" if channels >= 3 else "minisblack",
+        "planarconfig": "contig" if channels > 1 else None,
+        "compression": None if compression == "none" else compression,
+        # The horizontal predictor halves 16-bit files; float32's needs imagecodecs.
+        "predictor": compression != "none" and a.dtype != np.float32,
+        "metadata": None,  # no tifffile JSON in ImageDescription
+        "software": False,
+    }
+    if channels in (2, 4):
+        kw["extrasamples"] = ["unassalpha"]
+    big = a.nbytes > CLASSIC_TIFF_BYTES
+    ex = None
+    extratags: list[Any] = []
+    if meta is not None:
+        if meta.icc_profile:
+            kw["iccprofile"] = meta.icc_profile
+        if meta.xmp:
+            extratags.append((700, 1, len(meta.xmp), meta.xmp, True))
+        if meta.dpi:
+            kw["resolution"] = meta.dpi
+            kw["resolutionunit"] = "INCH"
+        if meta.exif:
+            ex = _exif.parse(meta.exif)
+            if big:
+                ex = _exif.Exif(ex.ifd0, None, None)
+            extratags.extend(_exif.ifd0_extratags(ex))
+    kw["extratags"] = extratags
+    with tifffile.TiffWriter(tmp, bigtiff=big) as tw:
+        tw.write(a, **kw)
+    if ex is not None:
+        _exif.append_sub_ifds(tmp, ex)
+
+
+__all__ = [
+    "IMAGE_EXTENSIONS",
+    "ImageFileError",
+    "ImageMeta",
+    "JpegEncoding",
+    "image_format",
+    "read_image",
+    "sniff",
+    "write_image",
+]

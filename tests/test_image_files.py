@@ -1,0 +1,312 @@
+"""Image files: ld.read_image / ld.write_image keep pixels exactly (PNG, TIFF) and carry
+EXIF, ICC and XMP through JPEG, PNG and TIFF; errors name the file; writes are atomic."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pytest
+import tifffile
+from PIL import Image, ImageCms, JpegImagePlugin
+
+import lensdist as ld
+from lensdist.image.files import DEFAULT_JPEG_QUALITY, ImageFileError
+
+H, W = 24, 32
+#: JPEG is lossy: a q95 re-encoding of smooth content moves a sample by a few levels.
+JPEG_TOL = 12
+#: PNG's pHYs holds pixels per metre, so 300 dpi reads back as 299.9994.
+DPI_TOL = 1e-3
+
+XMP = (
+    b'<?xpacket begin="\xef\xbb\xbf" id="W5M0MpCehiHzreSzNTczkc9d"?>'
+    b'<x:xmpmeta xmlns:x="adobe:ns:meta/"><rdf:RDF '
+    b'xmlns:rdf="http://www.w3.org/1999/02/22-rdf-syntax-ns#"><rdf:Description rdf:about="" '
+    b'xmlns:dc="http://purl.org/dc/elements/1.1/"><dc:creator>lensdist test</dc:creator>'
+    b'</rdf:Description></rdf:RDF></x:xmpmeta><?xpacket end="w"?>'
+)
+
+
+def icc() -> bytes:
+    return ImageCms.ImageCmsProfile(ImageCms.createProfile("sRGB")).tobytes()
+
+
+def exif_block() -> bytes:
+    ex = Image.Exif()
+    ex[271] = "Canon"  # Make
+    ex[272] = "EOS 5D Mark IV"  # Model
+    ex[306] = "2024:05:06 07:08:09"  # DateTime
+    ex[274] = 6  # Orientation: rotate 90° CW to view
+    sub = ex.get_ifd(0x8769)
+    sub[0x9003] = "2024:05:06 07:08:09"  # DateTimeOriginal
+    sub[0xA434] = "EF24-70mm f/2.8L II USM"  # LensModel
+    gps = ex.get_ifd(0x8825)
+    gps[1] = "N"  # GPSLatitudeRef
+    return ex.tobytes()
+
+
+def meta(fmt: str = "png") -> ld.ImageMeta:
+    return ld.ImageMeta(fmt, exif=exif_block(), icc_profile=icc(), xmp=XMP, dpi=(300.0, 300.0))
+
+
+def smooth(shape: tuple[int, ...], dtype: type) -> np.ndarray:
+    """A smooth image (JPEG-friendly) spanning most of the type's range."""
+    y, x = np.mgrid[0:H, 0:W]
+    base = 0.5 + 0.4 * np.sin(x / 5.0) * np.cos(y / 7.0)
+    planes = [np.roll(base, 3 * c, axis=1) for c in range(shape[2] if len(shape) == 3 else 1)]
+    v = np.stack(planes, -1) if len(shape) == 3 else planes[0]
+    if dtype == np.float32:
+        return v.astype(np.float32)
+    return np.round(v * np.iinfo(dtype).max).astype(dtype)
+
+
+def noise(shape: tuple[int, ...], dtype: type, seed: int = 0) -> np.ndarray:
+    rng = np.random.default_rng(seed)
+    if dtype == np.float32:
+        return (rng.standard_normal(shape) * 100).astype(np.float32)
+    return rng.integers(0, np.iinfo(dtype).max, shape, endpoint=True).astype(dtype)
+
+
+def exif_tags(block: bytes | None) -> tuple[dict, dict, dict]:
+    assert block is not None
+    ex = Image.Exif()
+    ex.load(block)
+    ifd0 = {t: ex[t] for t in (271, 272, 274, 306) if t in ex}
+    return ifd0, dict(ex.get_ifd(0x8769)), dict(ex.get_ifd(0x8825))
+
+
+EXPECTED_IFD0 = {271: "Canon", 272: "EOS 5D Mark IV", 274: 6, 306: "2024:05:06 07:08:09"}
+
+
+@pytest.mark.parametrize(
+    ("name", "shape", "dtype"),
+    [
+        ("a.jpg", (H, W, 3), np.uint8),
+        ("a.jpeg", (H, W), np.uint8),
+        ("a.png", (H, W, 3), np.uint8),
+        ("a16.png", (H, W), np.uint16),
+        ("rgb16.png", (H, W, 3), np.uint16),
+        ("a.tif", (H, W, 3), np.uint8),
+        ("a16.tiff", (H, W, 4), np.uint16),
+        ("f.tif", (H, W), np.float32),
+    ],
+)
+def test_metadata_survives_a_round_trip(name, shape, dtype, tmp_path):
+    a = smooth(shape, dtype)
+    path = tmp_path / name
+    ld.write_image(path, a, meta())
+    b, m = ld.read_image(path)
+    assert b.shape == a.shape and b.dtype == a.dtype
+    if name.endswith(("jpg", "jpeg")):
+        assert np.abs(b.astype(int) - a.astype(int)).max() <= JPEG_TOL
+    else:
+        assert np.array_equal(b, a)
+    ifd0, sub, gps = exif_tags(m.exif)
+    assert ifd0 == EXPECTED_IFD0
+    assert sub[0x9003] == "2024:05:06 07:08:09" and sub[0xA434] == "EF24-70mm f/2.8L II USM"
+    assert gps[1] == "N"
+    assert m.orientation == 6
+    assert m.icc_profile == icc()
+    assert m.xmp == XMP
+    assert m.dpi == pytest.approx((300.0, 300.0), abs=DPI_TOL)
+    # A second generation writes the same metadata again.
+    again = tmp_path / f"again-{name}"
+    ld.write_image(again, b, m)
+    _, m2 = ld.read_image(again)
+    assert (m2.icc_profile, m2.xmp, exif_tags(m2.exif)) == (m.icc_profile, m.xmp, exif_tags(m.exif))
+
+
+def test_tiff_exif_is_read_by_other_readers(tmp_path):
+    """The Exif and GPS sub-IFDs lensdist appends to a TIFF are where tifffile, Pillow and
+    libtiff look for them."""
+    path = tmp_path / "a.tif"
+    ld.write_image(path, smooth((H, W, 3), np.uint8), meta())
+    with tifffile.TiffFile(path) as t:
+        tags = t.pages[0].tags
+        assert tags["Make"].value == "Canon" and tags["Orientation"].value == 6
+        assert tags["ExifTag"].value["DateTimeOriginal"] == "2024:05:06 07:08:09"
+        assert tags["GPSTag"].value["GPSLatitudeRef"] == "N"
+        assert tags["InterColorProfile"].value == icc() and tags["XMP"].value == XMP
+    with Image.open(path) as im:
+        im.load()
+        assert im.getexif().get_ifd(0x8769)[0xA434] == "EF24-70mm f/2.8L II USM"
+
+
+def test_orientation_is_kept_not_applied(tmp_path):
+    a = noise((H, W, 3), np.uint8)
+    ld.write_image(tmp_path / "o.png", a, meta())
+    b, m = ld.read_image(tmp_path / "o.png")
+    assert b.shape == (H, W, 3) and m.orientation == 6
+
+
+@pytest.mark.parametrize("dtype", [np.uint8, np.uint16, np.float32])
+@pytest.mark.parametrize("channels", [1, 3, 4])
+@pytest.mark.parametrize("compression", ["zlib", "none"])
+def test_tiff_exact_round_trip(dtype, channels, compression, tmp_path):
+    shape = (H, W) if channels == 1 else (H, W, channels)
+    a = noise(shape, dtype)
+    m = ld.ImageMeta("tiff", compression=compression)
+    ld.write_image(tmp_path / "x.tif", a, m)
+    b, got = ld.read_image(tmp_path / "x.tif")
+    assert b.dtype == a.dtype and np.array_equal(b, a)
+    assert got.compression == compression
+    # tifffile reads the same samples: nothing lensdist-specific about the file.
+    assert np.array_equal(tifffile.imread(tmp_path / "x.tif"), a)
+
+
+def test_tiff_planar_and_foreign_compressions_read(tmp_path):
+    a = noise((H, W, 3), np.uint16)
+    tifffile.imwrite(
+        tmp_path / "planar.tif", np.moveaxis(a, -1, 0), planarconfig="separate", photometric="rgb"
+    )
+    assert np.array_equal(ld.read_image(tmp_path / "planar.tif")[0], a)
+    # OpenCV writes LZW, which tifffile decodes only with imagecodecs: the fallbacks read it
+    # exactly (Pillow for 8 bits, OpenCV for 16-bit colour, which Pillow would truncate).
+    for arr in (noise((H, W, 3), np.uint8), a, noise((H, W), np.uint16)):
+        bgr = arr[..., ::-1] if arr.ndim == 3 else arr
+        cv2.imwrite(str(tmp_path / "lzw.tif"), np.ascontiguousarray(bgr))
+        b, m = ld.read_image(tmp_path / "lzw.tif")
+        assert b.dtype == arr.dtype and np.array_equal(b, arr)
+        assert m.compression == "lzw"
+        # Written back Deflate: lzw is not one tifffile encodes without imagecodecs.
+        ld.write_image(tmp_path / "back.tif", b, m)
+        assert ld.read_image(tmp_path / "back.tif")[1].compression == "zlib"
+
+
+@pytest.mark.parametrize(
+    ("shape", "dtype"),
+    [
+        ((H, W), np.uint8),
+        ((H, W, 2), np.uint8),
+        ((H, W, 4), np.uint8),
+        ((H, W), np.uint16),
+        ((H, W, 2), np.uint16),
+        ((H, W, 3), np.uint16),
+        ((H, W, 4), np.uint16),
+    ],
+)
+def test_png_exact_round_trip(shape, dtype, tmp_path):
+    a = noise(shape, dtype)
+    ld.write_image(tmp_path / "x.png", a)
+    b, _ = ld.read_image(tmp_path / "x.png")
+    assert b.dtype == a.dtype and np.array_equal(b, a)
+    if dtype == np.uint16 and len(shape) == 3 and shape[2] >= 3:
+        # lensdist's 16-bit colour encoder writes a PNG OpenCV reads as the same samples.
+        c = cv2.imread(str(tmp_path / "x.png"), cv2.IMREAD_UNCHANGED)
+        assert np.array_equal(c[..., [2, 1, 0, 3][: shape[2]]], a)
+
+
+def test_palette_png_reads_as_its_colours(tmp_path):
+    im = Image.fromarray(noise((H, W, 3), np.uint8)).quantize(16)
+    im.save(tmp_path / "p.png")
+    a, _ = ld.read_image(tmp_path / "p.png")
+    assert a.shape == (H, W, 3) and np.array_equal(a, np.asarray(im.convert("RGB")))
+
+
+def test_jpeg_quality_keeps_the_input_tables(tmp_path):
+    src = tmp_path / "in.jpg"
+    Image.fromarray(smooth((H, W, 3), np.uint8)).save(src, quality=70, subsampling=1)
+    a, m = ld.read_image(src)
+    assert m.jpeg is not None and m.jpeg.subsampling == 1
+    ld.write_image(tmp_path / "kept.jpg", a, m)  # quality None: keep
+    ld.write_image(tmp_path / "q95.jpg", a, ld.ImageMeta("png"))
+    ld.write_image(tmp_path / "q50.jpg", a, m, quality=50)
+    with Image.open(src) as i0, Image.open(tmp_path / "kept.jpg") as i1:
+        assert i1.quantization == i0.quantization
+        assert JpegImagePlugin.get_sampling(i1) == 1
+    with Image.open(tmp_path / "q95.jpg") as i2:
+        ref = tmp_path / "ref95.jpg"
+        Image.fromarray(a).save(ref, quality=DEFAULT_JPEG_QUALITY)
+        with Image.open(ref) as i3:
+            assert i2.quantization == i3.quantization
+    with Image.open(tmp_path / "q50.jpg") as i4:
+        assert i4.quantization != i0.quantization
+    with pytest.raises(ImageFileError, match="keep"):
+        ld.write_image(tmp_path / "k.jpg", a, ld.ImageMeta("png"), quality="keep")
+
+
+def test_cross_format_metadata(tmp_path):
+    """A JPEG's EXIF into a TIFF and back into a PNG keeps the tags."""
+    ld.write_image(tmp_path / "a.jpg", smooth((H, W, 3), np.uint8), meta("jpeg"))
+    a, m = ld.read_image(tmp_path / "a.jpg")
+    ld.write_image(tmp_path / "b.tif", a, m)
+    b, m2 = ld.read_image(tmp_path / "b.tif")
+    ld.write_image(tmp_path / "c.png", b, m2)
+    _, m3 = ld.read_image(tmp_path / "c.png")
+    assert exif_tags(m3.exif) == exif_tags(m.exif) and m3.icc_profile == icc()
+    assert m3.xmp == XMP
+
+
+def test_read_errors_name_the_file(tmp_path):
+    good = tmp_path / "good.jpg"
+    ld.write_image(good, smooth((H, W, 3), np.uint8))
+    cut = tmp_path / "cut.jpg"
+    cut.write_bytes(good.read_bytes()[: len(good.read_bytes()) // 2])
+    (tmp_path / "text.png").write_text("not an image")
+    (tmp_path / "empty.tif").write_bytes(b"")
+    cases = [
+        (cut, "cannot decode"),
+        (tmp_path / "text.png", "not a JPEG, PNG or TIFF"),
+        (tmp_path / "empty.tif", "empty"),
+        (tmp_path / "missing.png", "No such file"),
+        (tmp_path, "directory"),
+    ]
+    for path, match in cases:
+        with pytest.raises(ImageFileError, match=match) as e:
+            ld.read_image(path)
+        assert str(path) in str(e.value) and "\n" not in str(e.value)
+
+
+def test_write_errors_name_the_file_and_leave_the_old_one(tmp_path):
+    target = tmp_path / "keep.png"
+    ld.write_image(target, noise((H, W), np.uint8))
+    before = target.read_bytes()
+    cases = [
+        (target, noise((H, W), np.float32), "float32"),
+        (tmp_path / "a.jpg", noise((H, W, 4), np.uint8), "JPEG holds"),
+        (tmp_path / "a.jpg", noise((H, W), np.uint16), "JPEG holds"),
+        (tmp_path / "a.bmp", noise((H, W), np.uint8), "format"),
+        (target, noise((H, W, 5), np.uint8), "expected an"),
+        (target, noise((H, W), np.int16), "int16"),
+    ]
+    for path, a, match in cases:
+        with pytest.raises(ImageFileError, match=match) as e:
+            ld.write_image(path, a)
+        assert str(path) in str(e.value)
+    assert target.read_bytes() == before
+    assert sorted(os.listdir(tmp_path)) == ["keep.png"]  # no temporary file left behind
+
+
+def test_write_is_atomic_on_an_encoder_failure(tmp_path, monkeypatch):
+    target = tmp_path / "x.tif"
+    ld.write_image(target, noise((H, W), np.uint8))
+    before = target.read_bytes()
+
+    def boom(*args, **kwargs):
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(tifffile.TiffWriter, "write", boom)
+    with pytest.raises(OSError, match="No space left") as e:
+        ld.write_image(target, noise((H, W), np.uint8, seed=1))
+    assert str(target) in str(e.value)
+    assert target.read_bytes() == before and sorted(os.listdir(tmp_path)) == ["x.tif"]
+
+
+def test_sixteen_bit_colour_png_without_opencv_is_refused(tmp_path, monkeypatch):
+    import lensdist.image.files as files
+
+    a = noise((H, W, 3), np.uint16)
+    ld.write_image(tmp_path / "x.png", a)
+    monkeypatch.setattr(files, "_cv2", lambda: None)
+    with pytest.raises(ImageFileError, match="16-bit colour PNG") as e:
+        ld.read_image(tmp_path / "x.png")
+    assert str(tmp_path / "x.png") in str(e.value)
+
+
+def test_paths_are_str_or_pathlike(tmp_path):
+    a = noise((H, W, 3), np.uint8)
+    ld.write_image(str(tmp_path / "s.png"), a)
+    assert np.array_equal(ld.read_image(Path(tmp_path / "s.png"))[0], a)
