@@ -274,6 +274,14 @@ def test_real_metashape_project_resolves_names(tmp_path):
         src.lookup(str(tmp_path / "999999_L.jpg"))
 
 
+def test_real_pix4d_project_resolves_names(tmp_path):
+    path = DATA / "formats" / "pix4d" / "easyidp_maize_calibrated_camera_parameters_EXCERPT.txt"
+    src = batch._source(path)
+    assert src.kind == "pix4d"
+    cam = src.lookup(str(tmp_path / "DJI_0954.JPG"))
+    assert cam.name == "DJI_0954.JPG" and replace(cam, name="") == replace(ld.read(path), name="")
+
+
 COLMAP_IMAGES = """# Image list with two lines of data per image:
 #   IMAGE_ID, QW, QX, QY, QZ, TX, TY, TZ, CAMERA_ID, NAME
 #   POINTS2D[] as (X, Y, POINT3D_ID)
@@ -327,6 +335,22 @@ def test_colmap_project_maps_images_and_writes_a_pinhole_model(tmp_path):
         assert (out / "points3D.txt").read_bytes() == (d / "points3D.txt").read_bytes()
 
 
+def test_colmap_distort_keeps_images_txt_and_bad_points_are_refused(tmp_path):
+    d = colmap_model(tmp_path)
+    src = tmp_path / "images"
+    src.mkdir()
+    ld.write_image(src / "a.png", picture(1))
+    r = ld.distort_images([src / "a.png"], d, tmp_path / "out")
+    assert r.ok
+    # Distorted outputs are the frames the model's 2-D points were measured in.
+    assert (tmp_path / "out" / "images.txt").read_bytes() == (d / "images.txt").read_bytes()
+    assert ld.read_all(tmp_path / "out" / "cameras.txt") == ld.read_all(d / "cameras.txt")
+    (d / "images.txt").write_text("1 1 0 0 0 0 0 0 1 a.png\n10.5 12.25\n")
+    with pytest.raises(ld.FormatError, match="POINTS2D") as e:
+        ld.undistort_images([src / "a.png"], d, tmp_path / "out2")
+    assert f"{d / 'images.txt'}:2" in str(e.value)
+
+
 def test_real_colmap_cameras_resolve_names(tmp_path):
     d = tmp_path / "model"
     d.mkdir()
@@ -351,6 +375,15 @@ def test_a_camera_file_with_several_cameras_needs_a_name(tmp_path):
     got, _ = ld.read_image(r.written[0])
     cam2 = ld.read_all(tmp_path / "cameras.txt")["2"]
     assert np.array_equal(got, ld.undistort_image(ld.read_image(images[0])[0], cam2))
+
+
+def test_progress_bar_on_stderr(tmp_path, capsys):
+    images = make_images(tmp_path / "in", 2)
+    ld.undistort_images(images, CAM, tmp_path / "out", progress=True)
+    err = capsys.readouterr().err
+    assert "2/2" in err and "img/s" in err
+    ld.undistort_images(images, CAM, tmp_path / "out2")
+    assert capsys.readouterr().err == ""  # the API is quiet unless asked
 
 
 # --- the command line ------------------------------------------------------------------
