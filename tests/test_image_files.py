@@ -3,6 +3,7 @@ EXIF, ICC and XMP through JPEG, PNG and TIFF; errors name the file; writes are a
 
 from __future__ import annotations
 
+import functools
 import os
 from pathlib import Path
 
@@ -30,7 +31,9 @@ XMP = (
 )
 
 
+@functools.cache
 def icc() -> bytes:
+    # Once: LittleCMS stamps a new profile with the time, so two makings can differ.
     return ImageCms.ImageCmsProfile(ImageCms.createProfile("sRGB")).tobytes()
 
 
