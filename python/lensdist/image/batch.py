@@ -170,10 +170,10 @@ class BatchResult:
         return len(self.written) / self.seconds if self.seconds > 0 else math.inf
 
     def summary(self) -> str:
+        rate = f" ({self.images_per_second:.3g} images/s)" if self.written else ""
         return (
             f"written {len(self.written)}, skipped {len(self.skipped)}, failed "
-            f"{len(self.failed)} of {self.n_images} images in {self.seconds:.2f} s "
-            f"({self.images_per_second:.3g} images/s)"
+            f"{len(self.failed)} of {self.n_images} images in {self.seconds:.2f} s{rate}"
         )
 
 
