@@ -21,6 +21,7 @@ from .frame import Frame
 from .image import MapInfo, distort_image, distort_map, remap, undistort_image, undistort_map
 from .image.batch import BatchResult, distort_images, undistort_images
 from .image.files import ImageFileError, ImageMeta, read_image, write_image
+from .image.new_camera import ValidRegion, new_camera
 from .info import PointInfo, Status
 from .inverse_fit import InverseReport, fit_inverse, inverse_report, series_inverse
 from .pixels import distort_pixels, undistort_pixels
@@ -71,6 +72,7 @@ __all__ = [
     "RegistryModel",
     "Status",
     "SymbolicSeries",
+    "ValidRegion",
     "__version__",
     "colmap_image_cameras",
     "convert",
@@ -89,6 +91,7 @@ __all__ = [
     "lensfun_camera",
     "model",
     "models",
+    "new_camera",
     "read",
     "read_all",
     "read_colmap_images",
