@@ -1,4 +1,6 @@
 # Types of the Rust extension module (crates/lensdist-py).
+from typing import Any
+
 import numpy as np
 from numpy.typing import NDArray
 
@@ -46,6 +48,30 @@ class CoreModel:
         post: _Affine | None = None,
         max_iterations: int = 100,
     ) -> tuple[NDArray[np.float32], int]: ...
+    def remap_image(
+        self,
+        src: NDArray[Any],
+        width: int,
+        height: int,
+        inverse: bool,
+        threads: int,
+        pre: _Affine | None,
+        post: _Affine | None,
+        max_iterations: int,
+        interpolation: str,
+        cubic_a: float,
+        border: str,
+        fill: float,
+    ) -> tuple[NDArray[Any], int]: ...
 
 def inverse_series(k: list[float], order: int) -> list[float]: ...
 def simd() -> str: ...
+def remap_image(
+    src: NDArray[Any],
+    map: NDArray[np.float32],
+    interpolation: str,
+    cubic_a: float,
+    border: str,
+    fill: float,
+    threads: int,
+) -> tuple[NDArray[Any], int]: ...

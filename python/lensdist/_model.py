@@ -241,6 +241,32 @@ class Model:
             width, height, inverse, nthreads, pre=pre, post=post, max_iterations=max_iterations
         )
 
+    def _remap_image(
+        self,
+        src: NDArray[Any],
+        width: int,
+        height: int,
+        *,
+        inverse: bool,
+        threads: int | None,
+        pre: Affine | None,
+        post: Affine | None,
+        resample: tuple[str, float, str, float],
+        max_iterations: int = DEFAULT_MAX_ITERATIONS,
+    ) -> tuple[NDArray[Any], int]:
+        """``src`` ((H, W, C)) resampled at what :meth:`_map_image` gives each pixel of a
+        ``width`` × ``height`` image, the map computed chunk by chunk in the core (never
+        whole in memory); and the number of pixels with no source. ``resample`` is
+        (interpolation, cubic_a, border, fill)."""
+        nthreads = resolve_threads(threads)
+        if self.center is not None:
+            cx, cy = self.center
+            pre = compose(shift(-cx, -cy), pre)
+            post = compose(post, shift(cx, cy))
+        return self._core_model().remap_image(
+            src, width, height, inverse, nthreads, pre, post, max_iterations, *resample
+        )
+
     def _map(
         self,
         xy: Any,

@@ -239,28 +239,37 @@ fn direct_row_serial<M: Model>(m: &M, y: f64, frame: &Frame, out: &mut [f32]) ->
     let end = m.domain_end();
     let end2 = end * end;
     let lp: Vec<Lanes<W>> = m.params().iter().map(|&v| Lanes([v; W])).collect();
-    let n = out.len() / 2;
+    let yl = Lanes([y; W]);
+    let offsets = Lanes(std::array::from_fn(|l| l as f64));
     let mut invalid = 0;
-    let mut s = [0.0; 2 * W];
-    let mut d = [0.0; 2 * W];
-    for l in 0..W {
-        s[2 * l + 1] = y;
-    }
     for (b, o) in out.chunks_mut(2 * W).enumerate() {
         let len = o.len() / 2;
         // A short last block repeats its last pixel, as the batch kernels pad.
-        for l in 0..W {
-            s[2 * l] = (b * W + l.min(len - 1)) as f64;
-        }
-        direct_block(m, &lp, &s, &mut d, frame, end2);
-        for l in 0..len {
-            o[2 * l] = d[2 * l] as f32;
-            o[2 * l + 1] = d[2 * l + 1] as f32;
+        let xl = if len == W {
+            offsets + (b * W) as f64
+        } else {
+            Lanes(std::array::from_fn(|l| (b * W + l.min(len - 1)) as f64))
+        };
+        let (ox, oy) = direct_lanes(m, &lp, xl, yl, frame, end2);
+        if len == W {
+            // Converted as whole lanes, then interleaved: one vector conversion each.
+            let (fx, fy) = (ox.0.map(|v| v as f32), oy.0.map(|v| v as f32));
+            let mut pair = [0.0f32; 2 * W];
+            for l in 0..W {
+                pair[2 * l] = fx[l];
+                pair[2 * l + 1] = fy[l];
+            }
+            o.copy_from_slice(&pair);
             // The kernel marks a missing point NaN in both coordinates.
-            invalid += d[2 * l].is_nan() as usize;
+            invalid += fx.iter().filter(|v| v.is_nan()).count();
+        } else {
+            for l in 0..len {
+                o[2 * l] = ox.0[l] as f32;
+                o[2 * l + 1] = oy.0[l] as f32;
+                invalid += ox.0[l].is_nan() as usize;
+            }
         }
     }
-    debug_assert!(n == 0 || invalid <= n);
     invalid
 }
 
@@ -289,6 +298,24 @@ fn direct_block<M: Model>(
         x.0[l] = s[2 * l];
         y.0[l] = s[2 * l + 1];
     }
+    let (ox, oy) = direct_lanes(m, lp, x, y, frame, end2);
+    for l in 0..W {
+        d[2 * l] = ox.0[l];
+        d[2 * l + 1] = oy.0[l];
+    }
+}
+
+/// The direct map of one block of points given as lanes, NaN in both coordinates where
+/// there is none: the arithmetic every direct kernel shares.
+#[inline(always)]
+fn direct_lanes<M: Model, const W: usize>(
+    m: &M,
+    lp: &[Lanes<W>],
+    x: Lanes<W>,
+    y: Lanes<W>,
+    frame: &Frame,
+    end2: f64,
+) -> (Lanes<W>, Lanes<W>) {
     let (x, y) = affine_lanes(&frame.pre, x, y);
     let [fx, fy] = m.map(lp, [x, y]);
     let (ox, oy) = affine_lanes(&frame.post, fx, fy);
@@ -297,21 +324,18 @@ fn direct_block<M: Model>(
     // is the one thing it changes: −0 + 0 = +0).
     #[allow(clippy::eq_op)]
     let t = (ox - ox) + (oy - oy);
-    let (ox, oy) = (ox + t, oy + t);
+    let (mut ox, mut oy) = (ox + t, oy + t);
     if end2.is_finite() {
         // Past where the model ends there is no point either.
         let r2 = x * x + y * y;
         for l in 0..W {
-            let inside = r2.0[l] <= end2;
-            d[2 * l] = if inside { ox.0[l] } else { f64::NAN };
-            d[2 * l + 1] = if inside { oy.0[l] } else { f64::NAN };
-        }
-    } else {
-        for l in 0..W {
-            d[2 * l] = ox.0[l];
-            d[2 * l + 1] = oy.0[l];
+            if r2.0[l] > end2 {
+                ox.0[l] = f64::NAN;
+                oy.0[l] = f64::NAN;
+            }
         }
     }
+    (ox, oy)
 }
 
 /// Where a batch inverse writes its per-point verdicts. The kernels hand each block's

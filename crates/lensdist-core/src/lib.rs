@@ -14,6 +14,7 @@ pub mod maps;
 pub mod model;
 pub mod models;
 pub mod registry;
+pub mod remap;
 pub mod scalar;
 pub mod series;
 
@@ -22,3 +23,4 @@ pub use invert::{BlockInfo, InverseOptions, PointInfo, Status};
 pub use maps::{map_image, MapKind};
 pub use model::{Direction, Example, Layout, Model, ModelError, ParamSpec};
 pub use registry::{build, DynModel, ModelEntry, REGISTRY};
+pub use remap::{remap, remap_fused, Border, Buffers, Image, Interpolation, Resample, Sample};

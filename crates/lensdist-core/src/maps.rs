@@ -66,7 +66,14 @@ pub fn map_image<M: Model>(
 }
 
 /// One task's rows, from `first_row` on: `dst` holds whole rows.
-fn map_rows<M: Model>(m: &M, width: usize, first_row: usize, kind: &MapKind, frame: &Frame, dst: &mut [f32]) -> usize {
+pub(crate) fn map_rows<M: Model>(
+    m: &M,
+    width: usize,
+    first_row: usize,
+    kind: &MapKind,
+    frame: &Frame,
+    dst: &mut [f32],
+) -> usize {
     let rows = dst.len() / (2 * width);
     if matches!(kind, MapKind::Direct) && M::LANE_MAP {
         return dst

@@ -21,6 +21,7 @@ use crate::models::radial::Radial;
 use crate::models::rational::Rational;
 use crate::models::thin_prism_fisheye::ThinPrismFisheye;
 use crate::models::unified::Unified;
+use crate::remap::{self, Buffers, Resample};
 
 /// Every registered model.
 pub static REGISTRY: &[ModelEntry] = &[
@@ -177,6 +178,19 @@ pub trait DynModel: Send + Sync {
         out: &mut [f32],
         threads: usize,
     ) -> usize;
+    /// [`remap::remap_fused`]: `bufs`' source resampled at this model's map of every
+    /// output pixel, computed chunk by chunk; returns the number of pixels with no source.
+    #[allow(clippy::too_many_arguments)]
+    fn remap_fused(
+        &self,
+        kind: &MapKind,
+        frame: &Frame,
+        bufs: Buffers<'_>,
+        width: usize,
+        height: usize,
+        how: &Resample,
+        threads: usize,
+    ) -> usize;
 }
 
 struct Erased<M>(M);
@@ -243,6 +257,18 @@ impl<M: Model> DynModel for Erased<M> {
         threads: usize,
     ) -> usize {
         maps::map_image(&self.0, width, height, kind, frame, out, threads)
+    }
+    fn remap_fused(
+        &self,
+        kind: &MapKind,
+        frame: &Frame,
+        bufs: Buffers<'_>,
+        width: usize,
+        height: usize,
+        how: &Resample,
+        threads: usize,
+    ) -> usize {
+        remap::remap_fused_any(&self.0, kind, frame, bufs, width, height, how, threads)
     }
     fn jacobian_point_dual(&self, pts: &[f64], out: &mut [f64]) {
         let dp = crate::model::lift::<2>(self.0.params());

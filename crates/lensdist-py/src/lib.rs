@@ -10,6 +10,8 @@ use pyo3::prelude::*;
 use std::collections::BTreeMap;
 use std::sync::OnceLock;
 
+mod image;
+
 type Built = Box<dyn DynModel>;
 
 fn build(name: &str, direction: &str, layout: BTreeMap<String, usize>, params: Vec<f64>) -> PyResult<Built> {
@@ -256,14 +258,7 @@ impl CoreModel {
             .and_then(|n| n.checked_mul(2))
             .filter(|&n| n <= isize::MAX as usize / 4)
             .ok_or_else(|| PyValueError::new_err(format!("map of {width} × {height} pixels is too large")))?;
-        let kind = if inverse {
-            MapKind::Inverse(InverseOptions {
-                max_iterations,
-                domain_radius: self.invertible_radius(py)?,
-            })
-        } else {
-            MapKind::Direct
-        };
+        let kind = self.map_kind(py, inverse, max_iterations)?;
         let fr = frame(pre, post);
         // SAFETY: a new array, every element written by the kernel before Python sees it.
         let arr = unsafe { PyArray3::<f32>::new(py, [height, width, 2], false) };
@@ -274,6 +269,43 @@ impl CoreModel {
         };
         let invalid = run_kernel(py, || self.model.map_image(width, height, &kind, &fr, out, threads))?;
         Ok((arr, invalid))
+    }
+
+    /// `src` ((H, W, C) uint8/uint16/float32) resampled at this model's map of every pixel
+    /// of a new `width` × `height` image (what `map_image` would hold), the map computed
+    /// chunk by chunk; returns the image and the number of pixels with no source.
+    #[pyo3(signature = (src, width, height, inverse, threads, pre, post, max_iterations, interpolation, cubic_a, border, fill))]
+    #[allow(clippy::too_many_arguments)]
+    fn remap_image<'py>(
+        &self,
+        py: Python<'py>,
+        src: &Bound<'py, PyAny>,
+        width: usize,
+        height: usize,
+        inverse: bool,
+        threads: usize,
+        pre: Option<[f64; 6]>,
+        post: Option<[f64; 6]>,
+        max_iterations: u32,
+        interpolation: &str,
+        cubic_a: f32,
+        border: &str,
+        fill: f32,
+    ) -> PyResult<(Py<PyAny>, usize)> {
+        let threads = check_threads(threads)?;
+        let how = image::resample(interpolation, cubic_a, border, fill)?;
+        let kind = self.map_kind(py, inverse, max_iterations)?;
+        image::remap_fused(
+            py,
+            &*self.model,
+            &kind,
+            &frame(pre, post),
+            src,
+            width,
+            height,
+            &how,
+            threads,
+        )
     }
 
     /// Jacobians of the direct map: `(N, 2, 2)` with respect to the point (`wrt="point"`)
@@ -308,6 +340,19 @@ impl CoreModel {
             out
         })?;
         Ok(PyArray1::from_vec(py, out))
+    }
+}
+
+impl CoreModel {
+    fn map_kind(&self, py: Python<'_>, inverse: bool, max_iterations: u32) -> PyResult<MapKind> {
+        Ok(if inverse {
+            MapKind::Inverse(InverseOptions {
+                max_iterations,
+                domain_radius: self.invertible_radius(py)?,
+            })
+        } else {
+            MapKind::Direct
+        })
     }
 }
 
@@ -381,5 +426,6 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<CoreModel>()?;
     m.add_function(wrap_pyfunction!(inverse_series, m)?)?;
     m.add_function(wrap_pyfunction!(simd, m)?)?;
+    m.add_function(wrap_pyfunction!(image::remap_image, m)?)?;
     Ok(())
 }
