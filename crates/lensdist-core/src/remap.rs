@@ -366,7 +366,8 @@ mod lanes {
         let [s0, s1, s2] = src.strides;
         let c = src.channels as isize;
         let (w, h) = (src.width as isize, src.height as isize);
-        s2 == 1
+        // One channel: its stride is never used (NumPy gives a new axis stride 0).
+        (s2 == 1 || c == 1)
             && s1 == c
             && s0 >= w * c
             && h >= 3
