@@ -35,7 +35,7 @@ from ..camera import Camera
 from ..formats import FormatError, get
 from ..formats._io import dumps, read_all, read_all_as
 from .files import IMAGE_EXTENSIONS, ImageFileError, image_format, read_image, write_image
-from .remap import BORDERS, INTERPOLATIONS, distort_image, undistort_image
+from .remap import BORDERS, INTERPOLATIONS, distort_image, resolve_new_camera, undistort_image
 
 #: Images in flight at once by default, at most: each holds its input and its output
 #: (about 150 MB for 24 MP RGB), and past four the decoders, the encoders and the
@@ -299,23 +299,7 @@ def _project_cameras(src: _Source) -> dict[str, Camera]:
 
 def _fitted(camera: Camera, spec: Any) -> Camera:
     """The pinhole camera of the undistorted images."""
-    if isinstance(spec, Camera):
-        if spec.model is not None:
-            raise ValueError("new_camera must be a pinhole camera (no model): new.pinhole()")
-        return spec
-    if spec == "same":
-        return camera.pinhole()
-    if spec in FITS:
-        try:
-            from .new_camera import new_camera
-        except ImportError:
-            raise ValueError(
-                f"new_camera={spec!r} needs ld.new_camera, which this build lacks; use "
-                "'same' or an ld.Camera"
-            ) from None
-        out: Camera = new_camera(camera, fit=spec)
-        return out
-    raise ValueError(f"new_camera: expected {FITS} or a pinhole ld.Camera, got {spec!r}")
+    return resolve_new_camera(camera, spec, "new_camera")
 
 
 # --- the batch ------------------------------------------------------------------------

@@ -103,10 +103,9 @@ def undistort_image(
     ``ld.new_camera(camera, fit=...)``; None = "same" (``camera.pinhole()``). Equal to
     ``ld.remap(image, ld.undistort_map(camera, new_camera), ...)`` without building the
     map. With ``return_info``, also the :class:`MapInfo` of the positions."""
-    new = _new(camera, new_camera, "undistort_image")
-    target = _target(camera, new, "undistort_image")
+    target = resolve_new_camera(camera, new_camera, "undistort_image")
     img, squeeze = _image(image, "undistort_image", camera)
-    inverse, pre, post = camera._distort_transform(new)
+    inverse, pre, post = camera._distort_transform(target)
     out, n_invalid = _run(
         camera,
         img,
@@ -249,11 +248,14 @@ def _image(image: Any, what: str, camera: Camera | None = None) -> tuple[Image, 
     return image, False
 
 
-def _new(camera: Camera, new_camera: Camera | str | None, what: str) -> Camera | None:
-    if new_camera is None or isinstance(new_camera, Camera):
-        return new_camera
-    if new_camera == "same":
+def resolve_new_camera(camera: Camera, new_camera: Camera | str | None, what: str) -> Camera:
+    """The pinhole camera of ``camera``'s undistorted images that ``new_camera`` names:
+    None or "same" → ``camera.pinhole()``; "crop" / "full" → ``ld.new_camera``; a pinhole
+    ``ld.Camera`` as is. The one place the batch and the one-call API resolve it."""
+    if new_camera is None or new_camera == "same":
         return camera.pinhole()
+    if isinstance(new_camera, Camera):
+        return _target(camera, new_camera, what)
     if new_camera in ("crop", "full"):
         from .new_camera import new_camera as fit_camera
 
