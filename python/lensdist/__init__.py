@@ -10,6 +10,16 @@ from __future__ import annotations
 from . import _core
 from ._model import Model, RegistryModel
 from .brown import Brown
+from .calib import (
+    Calibration,
+    Detection,
+    Straightness,
+    calibrate,
+    detect_chessboard,
+    detect_circles,
+    fit_plumb_line,
+    straightness,
+)
 from .camera import Camera, Fidelity, fidelity
 from .convert import Conversion, convert_model
 from .fit import FitResult, fit
@@ -52,9 +62,11 @@ def simd() -> str:
 __all__ = [
     "BatchResult",
     "Brown",
+    "Calibration",
     "Camera",
     "CameraConversion",
     "Conversion",
+    "Detection",
     "Fidelity",
     "FitResult",
     "FormatError",
@@ -71,12 +83,16 @@ __all__ = [
     "PointInfo",
     "RegistryModel",
     "Status",
+    "Straightness",
     "SymbolicSeries",
     "ValidRegion",
     "__version__",
+    "calibrate",
     "colmap_image_cameras",
     "convert",
     "convert_model",
+    "detect_chessboard",
+    "detect_circles",
     "distort_image",
     "distort_images",
     "distort_map",
@@ -84,6 +100,7 @@ __all__ = [
     "fidelity",
     "fit",
     "fit_inverse",
+    "fit_plumb_line",
     "formats",
     "inverse_report",
     "inverse_series",
@@ -101,6 +118,7 @@ __all__ = [
     "series_convergence_radius",
     "series_inverse",
     "simd",
+    "straightness",
     "undistort_image",
     "undistort_images",
     "undistort_map",

@@ -15,11 +15,20 @@ from typing import Any, NoReturn
 
 from .. import __version__
 from .._atomic import OutputError
-from . import convert, formats, info, invert, points, study, undistort_images
+from . import calibrate, convert, formats, info, invert, points, study, undistort_images
 from ._common import CliError, flush_stdout, say
 
 #: The command modules in the order ``lensdist --help`` lists them.
-MODULES: tuple[ModuleType, ...] = (points, invert, study, info, convert, formats, undistort_images)
+MODULES: tuple[ModuleType, ...] = (
+    points,
+    invert,
+    study,
+    info,
+    convert,
+    formats,
+    undistort_images,
+    calibrate,
+)
 
 
 class _Parser(argparse.ArgumentParser):
