@@ -19,6 +19,7 @@ from .calib import (
     detect_circles,
     fit_plumb_line,
     straightness,
+    target_points,
 )
 from .camera import Camera, Fidelity, fidelity
 from .convert import Conversion, convert_model
@@ -119,6 +120,7 @@ __all__ = [
     "series_inverse",
     "simd",
     "straightness",
+    "target_points",
     "undistort_image",
     "undistort_images",
     "undistort_map",

@@ -4,7 +4,7 @@
 from __future__ import annotations
 
 from .calibrate import Calibration, calibrate
-from .detect import Detection, detect_chessboard, detect_circles
+from .detect import Detection, detect_chessboard, detect_circles, target_points
 from .plumb import Straightness, fit_plumb_line, straightness
 
 __all__ = [
@@ -16,4 +16,5 @@ __all__ = [
     "detect_circles",
     "fit_plumb_line",
     "straightness",
+    "target_points",
 ]
