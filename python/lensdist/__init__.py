@@ -13,6 +13,7 @@ from .brown import Brown
 from .calib import (
     Calibration,
     Detection,
+    PlumbLineWarning,
     Straightness,
     calibrate,
     detect_chessboard,
@@ -81,6 +82,7 @@ __all__ = [
     "Model",
     "ModelInfo",
     "NotRepresentable",
+    "PlumbLineWarning",
     "PointInfo",
     "RegistryModel",
     "Status",

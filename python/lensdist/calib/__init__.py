@@ -5,11 +5,12 @@ from __future__ import annotations
 
 from .calibrate import Calibration, calibrate
 from .detect import Detection, detect_chessboard, detect_circles, target_points
-from .plumb import Straightness, fit_plumb_line, straightness
+from .plumb import PlumbLineWarning, Straightness, fit_plumb_line, straightness
 
 __all__ = [
     "Calibration",
     "Detection",
+    "PlumbLineWarning",
     "Straightness",
     "calibrate",
     "detect_chessboard",

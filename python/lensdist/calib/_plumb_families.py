@@ -1,0 +1,133 @@
+"""What lines alone can and cannot determine of each family (docs/plumb_lines.md).
+
+Straight lines stay straight under any homography, so a correction is determined by plumb
+lines only up to one composed after it. Where the family holds such compositions exactly,
+their parameters are fixed here (a *gauge*); what is left is checked numerically at the
+solution (``plumb._check_identifiable``):
+
+- radial (k0), division (d0): the overall scale r → s·r is f → s·f; f(0) = 1 fixes it.
+- fov: k0 is fixed at 0 (Devernay & Faugeras's FOV term alone): the scale is not in the
+  family, but k0 and ω both mostly shift the r² shape, and the lines barely separate them.
+- polynomial: an affine map after a polynomial is a polynomial of the same degree, so its
+  constant and linear terms are fixed to the identity at the centre (6 parameters).
+- rational: a homography after A/C, B/C is rational of the same order, so the constant
+  and linear terms of A, B, C are fixed to the identity (8 + the common scale of A, B, C).
+- brown, Ma's, Mallon's, Fitzgibbon's, poly5, EUCM: f(0) = 1 already; nothing to fix.
+
+Families whose parameters are not lengths' powers (Kannala–Brandt, the fisheye and omni
+models, Lensfun's poly3 and ptlens) work in focal-normalized (or Lensfun's) coordinates,
+which lines alone do not give: they are refused.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from .._model import Model
+from ..fit import DEFAULT_ORDER, _build, _exponents, n_params
+
+#: Families a shift of the centre maps into themselves: their centre is not identifiable.
+TRANSLATION_INVARIANT = frozenset({"polynomial", "rational"})
+#: Families not covariant under a change of length unit although their parameters'
+#: units say they are (FOV's tan(ω/2) normalization): fitted in pixels, not rescaled.
+NOT_RESCALABLE = frozenset({"fov"})
+
+
+@dataclass(frozen=True)
+class Gauge:
+    """The parameters fixed for ``family`` at ``order``: ``fixed`` indices and their
+    ``values``; ``why`` says what the lines cannot see."""
+
+    family: str
+    order: int
+    n: int
+    fixed: tuple[int, ...]
+    values: tuple[float, ...]
+    why: str
+
+    @property
+    def free(self) -> NDArray[np.intp]:
+        fixed = set(self.fixed)
+        return np.array([i for i in range(self.n) if i not in fixed], dtype=np.intp)
+
+    def full(self, free_values: NDArray[np.float64]) -> NDArray[np.float64]:
+        theta = np.empty(self.n)
+        theta[list(self.fixed)] = self.values
+        theta[self.free] = free_values
+        return theta
+
+
+def gauge(family: str, order: int) -> Gauge:
+    n = n_params(family, order)
+    if family in ("radial", "division"):
+        name = "k0" if family == "radial" else "d0"
+        return Gauge(family, order, n, (0,), (1.0,), f"{name} = 1: the lines do not fix a scale")
+    if family == "fov":
+        return Gauge(family, order, n, (0,), (0.0,), "k0 = 0: barely separable from ω")
+    if family in ("polynomial", "rational"):
+        groups = 2 if family == "polynomial" else 3
+        t = len(_exponents(order))
+        # The last three monomials of each group are x, y, 1 (docs/models.md's order).
+        fixed, values = [], []
+        for g in range(groups):
+            fixed += [g * t + t - 3, g * t + t - 2, g * t + t - 1]
+            values += [1.0 if g == 0 else 0.0, 1.0 if g == 1 else 0.0, 1.0 if g == 2 else 0.0]
+        what = "affine map" if family == "polynomial" else "homography"
+        return Gauge(
+            family,
+            order,
+            n,
+            tuple(fixed),
+            tuple(values),
+            f"constant and linear terms = identity: the lines do not fix an {what} after it",
+        )
+    return Gauge(family, order, n, (), (), "")
+
+
+def check_family(family: str, order: int, start: Model) -> None:
+    """Refuses families lines cannot fit: parameters that are not powers of a length."""
+    odd = [
+        f"{name} ({unit})"
+        for name, unit in zip(start.param_names, start.param_units, strict=True)
+        if not unit.startswith("L^")
+    ]
+    if odd:
+        raise ValueError(
+            f"fit_plumb_line: {family}'s parameters {', '.join(odd)} are not powers of a "
+            "length: its formula works in focal-normalized (or Lensfun's) coordinates, "
+            "which lines alone do not give; fit a family in pixels (radial, division, "
+            "brown, polynomial, …) and convert it"
+        )
+    if family in ("polynomial", "rational") and order < 2:
+        raise ValueError(
+            f"fit_plumb_line: a {family} model of order {order} is all gauge (its constant "
+            "and linear terms are what lines cannot see); give order ≥ 2"
+        )
+
+
+def orders(family: str, order: int | None) -> list[int]:
+    """The orders the fit climbs, lowest first (as ``ld.fit`` does)."""
+    if family in DEFAULT_ORDER:
+        o = DEFAULT_ORDER[family] if order is None else order
+        if isinstance(o, bool) or not isinstance(o, int) or o < 1:
+            raise ValueError(
+                f"fit_plumb_line: order must be a positive integer for {family}, got {o!r}"
+            )
+        low = 2 if family in ("polynomial", "rational") else 1
+        return list(range(min(low, o), o + 1))
+    if order is not None:
+        raise ValueError(f"fit_plumb_line: {family} has a fixed set of parameters; omit order")
+    return [0]
+
+
+def build(
+    family: str,
+    theta: NDArray[np.float64],
+    direction: str,
+    center: tuple[float, float] | None,
+) -> Model:
+    """``family`` from ld.fit's parameter vector at an order (Brown: k…, p1, p2)."""
+    return _build(family, theta, direction, center)
