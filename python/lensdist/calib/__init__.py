@@ -3,7 +3,7 @@
 
 from __future__ import annotations
 
-from .calibrate import Calibration, calibrate
+from .calibrate import Calibration, Pose, calibrate, parse_model
 from .detect import Detection, detect_chessboard, detect_circles, target_points
 from .plumb import PlumbLineWarning, Straightness, fit_plumb_line, straightness
 
@@ -11,11 +11,13 @@ __all__ = [
     "Calibration",
     "Detection",
     "PlumbLineWarning",
+    "Pose",
     "Straightness",
     "calibrate",
     "detect_chessboard",
     "detect_circles",
     "fit_plumb_line",
+    "parse_model",
     "straightness",
     "target_points",
 ]

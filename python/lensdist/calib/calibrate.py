@@ -1,17 +1,463 @@
 """Planar-target calibration with any distortion model of the zoo (issue #12): Zhang's
-closed-form start, then a sparse Levenberg–Marquardt over intrinsics, distortion and poses."""
+closed-form start, then Levenberg–Marquardt over intrinsics, distortion and poses with
+the poses eliminated by their Schur complement (docs/calibration.md)."""
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import re
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass, field
 from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from .._model import Model
+from ..camera import Camera
+from . import _families, _inputs, _lm, _projection, _uncertainty, _zhang
+from ._lm import Index, Mask
+from ._projection import INTRINSICS, Family
+from ._rotation import log_so3
+
+Array = NDArray[np.float64]
+
+#: LM iterations (Jacobian evaluations) allowed; a calibration from Zhang's start needs
+#: 5 to 20.
+MAX_ITERATIONS = 200
+
+#: A view is an outlier when its RMS is above this many times the median view's (a
+#: correct view's RMS scatters by ~1/√(2N) ≈ 10 % around the median at N = 50 points, so
+#: 3× is far outside that) and above OUTLIER_FLOOR_PX (below it nothing is wrong
+#: with any view: a noiseless scene's RMS ratios are round-off).
+OUTLIER_FACTOR = 3.0
+OUTLIER_FLOOR_PX = 0.01
+#: The rule needs a median of views that are not the one being judged.
+OUTLIER_MIN_VIEWS = 3
+
+#: An eigenvalue of the equilibrated reduced normal matrix below this fraction of the
+#: largest means a direction the data do not determine (float64 resolves ~1e-16; a
+#: well-posed calibration's smallest ratio is ~1e-6 to 1e-9).
+UNDETERMINED = 1e-12
+
+#: Zhang's system of views whose target planes are all parallel has rank 2 whatever the
+#: count (Zhang, Sec. 3.3); its third singular value over its first
+#: (``_zhang.plane_spread``) below this is flagged: 0.01 for four parallel views of a
+#: k1 = −0.1 lens, 0.3–0.5 for views tilted 11°–40° in varied directions (OpenCV's
+#: left*.jpg: 0.50).
+PARALLEL_TOL = 0.05
+
+_SPEC = re.compile(r"([a-z]+)(\d+)")
+
+
+def parse_model(spec: str) -> tuple[str, dict[str, int] | None]:
+    """``"brown:k3p2"`` → ``("brown", {"k": 3, "p": 2})``: a registry name, then after a
+    colon each layout group's letters and count. ``"brown"`` alone is OpenCV's five
+    coefficients (``{"k": 3, "p": 2}``); any other name alone gives ``(name, None)`` and
+    :func:`calibrate` takes the family's default layout (``"ma9"`` → ``("ma9", None)``)."""
+    if not isinstance(spec, str) or not spec:
+        raise ValueError(f"model spec: expected a string such as 'brown:k3p2', got {spec!r}")
+    name, _, groups = spec.partition(":")
+    _families.check_family(name)
+    if not groups:
+        return (name, dict(_families.DEFAULT_LAYOUTS["brown"])) if name == "brown" else (name, None)
+    pos, layout = 0, {}
+    for m in _SPEC.finditer(groups):
+        if m.start() != pos:
+            break
+        if m[1] in layout:
+            raise ValueError(f"model spec {spec!r}: group {m[1]!r} given twice")
+        layout[m[1]] = int(m[2])
+        pos = m.end()
+    if pos != len(groups):
+        raise ValueError(
+            f"model spec {spec!r}: after ':' expected groups and counts such as 'k3p2', "
+            f"could not read {groups[pos:]!r}"
+        )
+    return name, layout
 
 
 @dataclass(frozen=True)
+class Pose:
+    """A view's pose: target point X → camera frame R X + t (OpenCV's rvec, tvec)."""
+
+    R: Array
+    t: Array
+
+    @property
+    def rvec(self) -> Array:
+        """The rotation vector (axis × angle, rad) of ``R``: OpenCV's ``rvec``."""
+        return log_so3(self.R)
+
+
+@dataclass(frozen=True, eq=False)
 class Calibration:
-    """The result of :func:`calibrate` (being written: issue #12)."""
+    """The result of :func:`calibrate`: the camera, every view's pose, the fit's residuals
+    and statistics, and the parameters' covariance (docs/calibration.md)."""
+
+    camera: Camera
+    poses: tuple[Pose, ...]
+    rms_px: float
+    objective: float
+    per_view_rms: Array
+    residuals: tuple[Array, ...]
+    warnings: tuple[str, ...]
+    outlier_views: tuple[int, ...]
+    iterations: int
+    converged: bool
+    param_names: tuple[str, ...]
+    covariance: Array
+    std: dict[str, float] = field(default_factory=dict)
+
+    def projection_uncertainty(self, uv: Any) -> Array:
+        """1σ uncertainty (pixels) of the undistorted position of the distorted pixels
+        ``uv`` (..., 2): sqrt of the trace of its 2×2 covariance, propagated from
+        ``covariance`` (intrinsics and distortion, the poses marginalized). Shape (...,)."""
+        arr = np.asarray(uv, dtype=np.float64)
+        if arr.ndim == 0 or arr.shape[-1] != 2:
+            raise ValueError(f"uv: expected shape (..., 2), got {arr.shape}")
+        cam = self.camera
+        assert cam.model is not None
+        k5 = np.array([cam.fx, cam.fy, cam.skew, cam.cx, cam.cy])
+        out = _uncertainty.sigma(k5, cam.model, self.covariance, arr.reshape(-1, 2))
+        return out.reshape(arr.shape[:-1])
 
 
-def calibrate(*args: Any, **kwargs: Any) -> Calibration:
-    """Calibrate a camera from planar-target observations (being written: issue #12)."""
-    raise NotImplementedError("ld.calibrate is being written (issue #12)")
+def _same_layout(a: Mapping[str, int], b: Mapping[str, int]) -> bool:
+    """Layouts equal once absent and zero-sized groups are the same thing."""
+    return {g: n for g, n in a.items() if n} == {g: n for g, n in b.items() if n}
+
+
+def _family(
+    model: str, layout: Mapping[str, int] | None, init: Camera | None
+) -> tuple[Family, Array | None, list[str]]:
+    """The family to calibrate, its parameters from ``init`` (``None``: the neutral start)
+    and what to warn about."""
+    if not isinstance(model, str):
+        raise ValueError(f"model: expected a registry name or spec string, got {model!r}")
+    name, spec_layout = parse_model(model) if ":" in model else (model, None)
+    direction = _families.check_family(name)
+    if layout is not None and spec_layout is not None:
+        raise ValueError(f"model {model!r} gives a layout and so does layout={dict(layout)}")
+    given = layout if layout is not None else spec_layout
+    lay = dict(given) if given is not None else _families.default_layout(name)
+    theta0, warnings = None, []
+    m = None if init is None else init.model
+    if m is not None and m.registry_name == name:
+        if m.center is not None:
+            raise ValueError(
+                "init: its model has a centre of distortion; calibration models distortion "
+                "about the principal point"
+            )
+        if given is not None and not _same_layout(m.layout(), lay):
+            raise ValueError(
+                f"init: its {name} model has layout {m.layout()}, but the calibration asks "
+                f"for {lay}"
+            )
+        lay, direction, theta0 = m.layout(), m.direction, m.params.copy()
+    elif m is not None:
+        warnings.append(
+            f"init: its model is {m.registry_name}, not {name}: only its intrinsics were used, "
+            "the distortion starts at the neutral start"
+        )
+    fam = Family(name, lay, direction)
+    try:
+        fam.model(_families.start(name, lay))
+    except ValueError as e:
+        raise ValueError(f"model {model!r}, layout {lay}: {e}") from None
+    return fam, theta0, warnings
+
+
+def _fixed(fix: Iterable[str], names: tuple[str, ...], gauge: tuple[int, ...], skew: bool) -> Mask:
+    """The boolean mask of free parameters."""
+    if isinstance(fix, str):
+        fix = (fix,)
+    free = np.ones(len(names), bool)
+    for f in fix:
+        if f not in names:
+            raise ValueError(f"fix: unknown parameter {f!r}; the parameters are {list(names)}")
+        free[names.index(f)] = False
+    for i in gauge:
+        free[len(INTRINSICS) + i] = False
+    if not skew:
+        free[INTRINSICS.index("skew")] = False
+    return free
+
+
+def _zhang_start(
+    objs: list[Array], imgs: list[Array], size: tuple[int, int], skew: bool
+) -> tuple[Array, list[Array], list[str], tuple[str, ...]]:
+    """K from Zhang's closed form, the homographies, the warnings it raises and what it
+    had to assume, as the parameters LM must keep fixed (too few views to determine them)."""
+    hs = [_zhang.homography(o[:, :2], i) for o, i in zip(objs, imgs, strict=True)]
+    start = _zhang.intrinsics(hs, size, skew)
+    if start is None:
+        raise ValueError(
+            f"Zhang's closed form: the {len(hs)} views determine no camera (their target "
+            "planes are all parallel to each other or to the image: rank-deficient); add "
+            "views at other tilts, or give init="
+        )
+    warnings: list[str] = []
+    v = len(hs)
+    # The assumptions a view count forces stay fixed in LM too: one planar view cannot
+    # separate the principal point from the pose, two cannot determine the skew.
+    keep: tuple[str, ...] = ()
+    if v == 1:
+        keep = ("skew", "cx", "cy")
+        warnings.append(
+            "1 view: the start and the calibration assume zero skew and the principal "
+            "point at the image centre"
+        )
+    elif v == 2:
+        keep = ("skew",)
+        warnings.append(
+            "2 views: the start and the calibration assume zero skew"
+            + (
+                "; the start also put the principal point at the image centre (the "
+                "zero-skew system gave no camera)"
+                if start.form == _zhang.FORMS[2]
+                else ""
+            )
+        )
+    elif start.reason == "rank":
+        warnings.append(
+            f"Zhang's system gave no camera in a fuller form (rank-deficient, or too "
+            f"noisy): the start assumed {start.form}"
+        )
+    spread = _zhang.plane_spread([_zhang.centring(size) @ h for h in hs])
+    if v >= 3 and spread < PARALLEL_TOL:
+        warnings.append(
+            f"the {v} views' target planes are (nearly) parallel (Zhang's system: third "
+            f"singular value {spread:.1e} of the first, rank-deficient): the focal length "
+            "and principal point are weakly determined; add views tilted other ways"
+        )
+    return start.K, hs, warnings, keep
+
+
+def _init_poses(
+    k: Array,
+    m: Any,
+    objs: list[Array],
+    imgs: list[Array],
+) -> tuple[Array, Array]:
+    """Every view's pose from the homography between the target and the undistorted,
+    normalized image points of the starting camera."""
+    fx, fy, s, cx, cy = k[0, 0], k[1, 1], k[0, 1], k[0, 2], k[1, 2]
+    rs, ts = [], []
+    for v, (o, i) in enumerate(zip(objs, imgs, strict=True)):
+        yd = (i[:, 1] - cy) / fy
+        xd = np.column_stack([(i[:, 0] - cx - s * yd) / fx, yd])
+        x = xd if m is None else m.undistort(xd)
+        ok = np.all(np.isfinite(x), axis=1)
+        if ok.sum() < _inputs.MIN_POINTS:
+            raise ValueError(
+                f"view {v}: only {int(ok.sum())} of its points have an undistorted position "
+                "under the starting camera; a pose needs 4"
+            )
+        r, t = _zhang.pose(np.eye(3), _zhang.homography(o[ok, :2], x[ok]))
+        rs.append(r)
+        ts.append(t)
+    return np.array(rs), np.array(ts)
+
+
+class _Problem:
+    """The observations in flat arrays, and the residual and Jacobian callbacks of LM."""
+
+    def __init__(self, fam: Family, objs: list[Array], imgs: list[Array], threads: int | None):
+        self.fam = fam
+        self.obj = np.concatenate(objs)
+        self.obs = np.concatenate(imgs)
+        counts = np.array([len(o) for o in objs])
+        self.starts: Index = np.concatenate([[0], np.cumsum(counts)[:-1]]).astype(np.intp)
+        self.view_of: Index = np.repeat(np.arange(len(objs)), counts).astype(np.intp)
+        ends = np.cumsum(counts)
+        self.bounds = [(int(lo), int(hi)) for lo, hi in zip(ends - counts, ends, strict=True)]
+        self.threads = threads
+
+    def evaluate(self, st: _lm.State) -> tuple[Array, object]:
+        try:
+            m = self.fam.model(st.a[len(INTRINSICS) :])
+        except ValueError:
+            return np.full_like(self.obs, np.nan), None  # parameters the model refuses
+        uv, xc, x, xd = _projection.project(
+            st.a[: len(INTRINSICS)], m, st.rs, st.ts, self.obj, self.bounds, self.threads
+        )
+        # A point behind the camera has no projection.
+        uv[xc[:, 2] <= 0] = np.nan
+        return uv - self.obs, (m, xc, x, xd)
+
+    def jacobian(self, st: _lm.State, cache: object) -> Array:
+        assert isinstance(cache, tuple)
+        m: Model = cache[0]
+        xc: Array = cache[1]
+        x: Array = cache[2]
+        xd: Array = cache[3]
+        return _projection.jacobians(
+            st.a[: len(INTRINSICS)], m, st.ts, xc, x, xd, self.view_of, self.threads
+        )
+
+
+def _distortion_estimate(prob: _Problem, st: _lm.State, free: Mask) -> _lm.State:
+    """Zhang's linear estimate of the distortion with K and the poses held (Sec. 3.3): one
+    Gauss–Newton step on the distortion parameters alone, exact for a family linear in
+    them; kept only if it lowers the cost."""
+    e, cache = prob.evaluate(st)
+    n0 = len(INTRINSICS)
+    dfree = free.copy()
+    dfree[:n0] = False
+    if not dfree.any() or cache is None:
+        return st
+    j = prob.jacobian(st, cache)[np.flatnonzero(dfree)].reshape(int(dfree.sum()), -1).T
+    step = np.linalg.lstsq(j, -e.reshape(-1), rcond=None)[0]
+    a = st.a.copy()
+    a[dfree] += step
+    trial = _lm.State(a, st.rs, st.ts)
+    e_new, _ = prob.evaluate(trial)
+    return trial if np.sum(e_new * e_new) < np.sum(e * e) else st
+
+
+def _covariance(
+    prob: _Problem, st: _lm.State, free: Mask, names: tuple[str, ...], dof: int, cost: float
+) -> tuple[Array, list[str]]:
+    """σ² S⁻¹ over the free parameters (S the reduced normal matrix, the poses
+    marginalized), embedded in zeros for the fixed ones; and warnings for directions the
+    data do not determine."""
+    e, cache = prob.evaluate(st)
+    nrm = _lm.normal_equations(prob.jacobian(st, cache), e, np.flatnonzero(free), prob.starts)
+    s, _, _ = _lm.schur(nrm, np.zeros(int(free.sum())), np.zeros((len(prob.starts), 6)))
+    d = np.sqrt(np.maximum(np.diag(s), 1e-300))
+    eq = s / np.outer(d, d)
+    w, vec = np.linalg.eigh(eq)
+    warnings = []
+    free_names = [n for n, f in zip(names, free, strict=True) if f]
+    if w[0] < UNDETERMINED * w[-1]:
+        v = vec[:, 0]
+        involved = [free_names[i] for i in np.argsort(-np.abs(v)) if abs(v[i]) > 0.3]
+        warnings.append(
+            "the data do not determine a combination of "
+            + ", ".join(involved)
+            + f" (eigenvalue ratio {w[0] / w[-1]:.1e}); fix one of them, or add views"
+        )
+    sigma2 = 2.0 * cost / dof if dof > 0 else np.nan
+    inv = (vec / np.where(w > 0, w, np.nan)) @ vec.T
+    cov_free = sigma2 * inv / np.outer(d, d)
+    cov = np.zeros((len(names), len(names)))
+    cov[np.ix_(free, free)] = (cov_free + cov_free.T) / 2  # exactly symmetric
+    return cov, warnings
+
+
+def calibrate(
+    object_points: Any,
+    image_points: Any,
+    image_size: tuple[int, int],
+    model: str = "brown",
+    layout: Mapping[str, int] | None = None,
+    fix: Iterable[str] = (),
+    skew: bool = True,
+    init: Camera | None = None,
+    *,
+    threads: int | None = None,
+) -> Calibration:
+    """Calibrate a camera from views of a planar target.
+
+    ``object_points``: the target's points (N, 3) with Z = 0, or (N, 2), one array per view
+    or one for all; ``image_points``: (N, 2) pixels per view (OpenCV's origin: pixel
+    centres at integers); ``image_size`` (width, height). ``model``: a registry name
+    (``ld.models()``) with an optional ``layout``, or a spec string such as
+    ``"brown:k3p2"`` (:func:`parse_model`). ``fix``: parameters held at their start
+    (``"fx"``, ``"fy"``, ``"skew"``, ``"cx"``, ``"cy"`` or the model's ``param_names``);
+    ``skew=False`` holds the skew at 0; ``init``: an ``ld.Camera`` whose intrinsics and
+    distortion start LM instead of Zhang's closed form. See docs/calibration.md.
+    """
+    size = _inputs.image_size(image_size)
+    objs, imgs = _inputs.views(object_points, image_points)
+    if init is not None and not isinstance(init, Camera):
+        raise ValueError(f"init: expected an ld.Camera, got {type(init).__name__}")
+    if init is not None and init.units != "normalized":
+        init = init.with_units("normalized")
+    fam, theta0, warnings = _family(model, layout, init)
+    theta_start = _families.start(fam.name, fam.layout)
+    names = INTRINSICS + fam.model(theta_start).param_names
+    free = _fixed(fix, names, _families.gauge(fam.name, fam.layout), skew)
+    if init is None:
+        k, hs, w, keep = _zhang_start(objs, imgs, size, skew)
+        warnings += w
+        for n in keep:
+            free[names.index(n)] = False
+        theta = theta_start
+    else:
+        k = init.K
+        theta = theta_start if theta0 is None else theta0
+    if not skew:
+        k = k.copy()
+        k[0, 1] = 0.0
+    a0 = np.concatenate([[k[0, 0], k[1, 1], k[0, 1], k[0, 2], k[1, 2]], theta])
+    m_points = sum(len(o) for o in objs)
+    n_free = int(free.sum()) + 6 * len(objs)
+    if 2 * m_points < n_free:
+        raise ValueError(
+            f"calibrate: {m_points} points give {2 * m_points} equations for {n_free} "
+            f"unknowns ({int(free.sum())} camera parameters and 6 per view)"
+        )
+    prob = _Problem(fam, objs, imgs, threads)
+    if init is None:
+        poses = [_zhang.pose(k, h) for h in hs]
+        rs, ts = np.array([p[0] for p in poses]), np.array([p[1] for p in poses])
+    else:
+        rs, ts = _init_poses(k, fam.model(theta), objs, imgs)
+    st = _lm.State(a0, rs, ts)
+    if init is None:
+        st = _distortion_estimate(prob, st, free)
+    res = _lm.solve(prob.evaluate, prob.jacobian, st, free, prob.starts, MAX_ITERATIONS)
+    if not np.isfinite(res.cost):
+        raise ValueError(f"calibrate: {res.reason} (is the starting camera right?)")
+    if not res.converged:
+        warnings.append(f"Levenberg–Marquardt: {res.reason}")
+    st = res.state
+    e, _ = prob.evaluate(st)
+    resid = -e
+    sq = np.sum(resid * resid, axis=1)
+    objective = float(np.sum(sq))
+    per_view = np.sqrt(np.add.reduceat(sq, prob.starts) / np.diff([*prob.starts, m_points]))
+    cov, w = _covariance(prob, st, free, names, 2 * m_points - n_free, res.cost)
+    warnings += w
+    outliers = _outliers(per_view)
+    if outliers:
+        warnings.append(
+            f"views {list(outliers)} have an RMS above {OUTLIER_FACTOR:g}× the median view's "
+            f"({float(np.median(per_view)):.3g} px): "
+            + ", ".join(f"{per_view[v]:.3g} px" for v in outliers)
+        )
+    a = st.a
+    camera = Camera(
+        size=size,
+        fx=float(a[0]),
+        fy=float(a[1]),
+        cx=float(a[3]),
+        cy=float(a[4]),
+        skew=float(a[2]),
+        model=fam.model(a[len(INTRINSICS) :]),
+    )
+    split = np.split(resid, prob.starts[1:])
+    return Calibration(
+        camera=camera,
+        poses=tuple(Pose(r.copy(), t.copy()) for r, t in zip(st.rs, st.ts, strict=True)),
+        rms_px=float(np.sqrt(objective / m_points)),
+        objective=objective,
+        per_view_rms=per_view,
+        residuals=tuple(split),
+        warnings=tuple(warnings),
+        outlier_views=outliers,
+        iterations=res.iterations,
+        converged=res.converged,
+        param_names=names,
+        covariance=cov,
+        std={n: float(np.sqrt(cov[i, i])) for i, n in enumerate(names)},
+    )
+
+
+def _outliers(per_view: Array) -> tuple[int, ...]:
+    if len(per_view) < OUTLIER_MIN_VIEWS:
+        return ()
+    med = float(np.median(per_view))
+    bad = (per_view > OUTLIER_FACTOR * med) & (per_view > OUTLIER_FLOOR_PX)
+    return tuple(int(v) for v in np.flatnonzero(bad))

@@ -1,0 +1,105 @@
+"""What calibration needs to know of each family beyond the registry: the layout it takes
+when none is given, the parameters of its neutral start (the identity map, or the family's
+own base projection), and the parameters that must stay fixed because the pinhole already
+has them (a "gauge": a distortion term that only rescales or shifts the image duplicates
+fx, fy, cx, cy, and the homographic terms of the polynomial and rational models duplicate
+K and a common rotation of all poses)."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+
+import numpy as np
+from numpy.typing import NDArray
+
+from .. import _core
+from ..zoo import registry
+
+#: Layouts for families whose number of terms is free: OpenCV's 5-coefficient Brown, OpenCV
+#: fisheye's 4 Kannala–Brandt terms, order-2 rational (Grompone's lowest useful one),
+#: order-3 polynomial, radial / division with terms up to r³ (k0/d0 fixed), FOV with ω
+#: alone, Kalibr's omni-radtan.
+DEFAULT_LAYOUTS: dict[str, dict[str, int]] = {
+    "brown": {"k": 3, "p": 2},
+    "kannala_brandt": {"k": 4},
+    "rational": {"a": 6, "b": 6, "c": 6},
+    "polynomial": {"a": 10, "b": 10},
+    "radial": {"k": 4},
+    "division": {"d": 4},
+    "fov": {"k": 2},
+    "unified": {"k": 3, "p": 2},
+}
+
+#: The largest parameter count tried when finding a fixed-size family's only layout.
+MAX_FIXED_COUNT = 16
+
+#: FOV's ω starts here, not at 0: the model is even in ω, so at 0 its ω column of the
+#: Jacobian vanishes and LM cannot leave it (docs/fitting.md, the same start as ld.fit).
+FOV_OMEGA_START = 0.1
+
+
+def default_layout(name: str) -> dict[str, int]:
+    """The layout ``calibrate`` uses for ``name`` when none is given."""
+    if name in DEFAULT_LAYOUTS:
+        return dict(DEFAULT_LAYOUTS[name])
+    # A family with a fixed set of parameters (Ma's, Mallon's, EUCM, …) has exactly one
+    # count the core accepts: the smallest.
+    for n in range(1, MAX_FIXED_COUNT + 1):
+        try:
+            return dict(_core.layout_for(name, n))
+        except ValueError:
+            continue
+    raise ValueError(f"calibrate: {name!r} takes no parameter count up to {MAX_FIXED_COUNT}")
+
+
+def _poly_terms(layout: Mapping[str, int]) -> int:
+    return int(layout.get("a", 0))
+
+
+def start(name: str, layout: Mapping[str, int]) -> NDArray[np.float64]:
+    """The neutral start: the identity map (Kannala–Brandt and COLMAP's fisheyes: their
+    equidistant base projection, their terms zero)."""
+    n = sum(layout.values())
+    t = np.zeros(n)
+    if name in ("radial", "division"):
+        t[0] = 1.0
+    elif name == "fov":
+        t[1] = FOV_OMEGA_START
+    elif name == "eucm":
+        # α = 0 is the identity for any β; β = 0 too would be a stationary point (both
+        # columns of the Jacobian vanish), so β starts at 1.
+        t[1] = 1.0
+    elif name in ("polynomial", "rational"):
+        m = _poly_terms(layout)
+        # The monomials run from the highest degree down to 1: x, y, 1 are the last three.
+        t[m - 3] = 1.0
+        t[2 * m - 2] = 1.0
+        if name == "rational":
+            t[3 * m - 1] = 1.0
+    return t
+
+
+def gauge(name: str, layout: Mapping[str, int]) -> tuple[int, ...]:
+    """Indices of ``params`` held at their start value because the pinhole and the poses
+    already carry them."""
+    if name in ("radial", "division"):
+        return (0,)  # k0 / d0: a scale, fx and fy's
+    if name == "fov":
+        return (0,)  # k0 adds to the scale at the centre
+    if name in ("polynomial", "rational"):
+        m = _poly_terms(layout)
+        groups = 2 if name == "polynomial" else 3
+        # Degree ≤ 1 of each group (x, y, 1): an affine map (K's) and, through C, a
+        # homography — a common rotation of every pose.
+        return tuple(g * m + i for g in range(groups) for i in range(m - 3, m))
+    return ()
+
+
+def check_family(name: str) -> str:
+    """The registry's default direction of ``name``; a clear error for an unknown name."""
+    info = registry().get(name)
+    if info is None:
+        raise ValueError(
+            f"calibrate: unknown model {name!r}; the registered models are {list(registry())}"
+        )
+    return info.default_direction
