@@ -18,7 +18,7 @@ from ..zoo import registry
 #: Layouts for families whose number of terms is free: OpenCV's 5-coefficient Brown, OpenCV
 #: fisheye's 4 Kannala–Brandt terms, order-2 rational (Grompone's lowest useful one),
 #: order-3 polynomial, radial / division with terms up to r³ (k0/d0 fixed), FOV with ω
-#: alone, Kalibr's omni-radtan.
+#: alone, Kalibr's omni-radtan (ξ, k1, k2, p1, p2).
 DEFAULT_LAYOUTS: dict[str, dict[str, int]] = {
     "brown": {"k": 3, "p": 2},
     "kannala_brandt": {"k": 4},
@@ -27,7 +27,7 @@ DEFAULT_LAYOUTS: dict[str, dict[str, int]] = {
     "radial": {"k": 4},
     "division": {"d": 4},
     "fov": {"k": 2},
-    "unified": {"k": 3, "p": 2},
+    "unified": {"k": 2, "p": 2},
 }
 
 #: The largest parameter count tried when finding a fixed-size family's only layout.
@@ -56,10 +56,16 @@ def _poly_terms(layout: Mapping[str, int]) -> int:
     return int(layout.get("a", 0))
 
 
+def count(name: str, layout: Mapping[str, int]) -> int:
+    """The number of parameters of ``name`` with ``layout`` (the unified model's ξ comes
+    on top of its k and p groups)."""
+    return sum(layout.values()) + (1 if name == "unified" else 0)
+
+
 def start(name: str, layout: Mapping[str, int]) -> NDArray[np.float64]:
     """The neutral start: the identity map (Kannala–Brandt and COLMAP's fisheyes: their
     equidistant base projection, their terms zero)."""
-    n = sum(layout.values())
+    n = count(name, layout)
     t = np.zeros(n)
     if name in ("radial", "division"):
         t[0] = 1.0
