@@ -321,6 +321,9 @@ def _covariance(
     """σ² S⁻¹ over the free parameters (S the reduced normal matrix, the poses
     marginalized), embedded in zeros for the fixed ones; and warnings for directions the
     data do not determine."""
+    cov = np.zeros((len(names), len(names)))
+    if not free.any():
+        return cov, []  # everything held: only the poses were fitted
     e, cache = prob.evaluate(st)
     nrm = _lm.normal_equations(prob.jacobian(st, cache), e, np.flatnonzero(free), prob.starts)
     s, _, _ = _lm.schur(nrm, np.zeros(int(free.sum())), np.zeros((len(prob.starts), 6)))
@@ -340,7 +343,6 @@ def _covariance(
     sigma2 = 2.0 * cost / dof if dof > 0 else np.nan
     inv = (vec / np.where(w > 0, w, np.nan)) @ vec.T
     cov_free = sigma2 * inv / np.outer(d, d)
-    cov = np.zeros((len(names), len(names)))
     cov[np.ix_(free, free)] = (cov_free + cov_free.T) / 2  # exactly symmetric
     return cov, warnings
 

@@ -56,9 +56,19 @@ def add_parser(sub: Any) -> None:
     m.add_argument("--plot", metavar="FILE.png", help="Figs. 1 and 2 (needs matplotlib)")
     a = studies.add_parser(
         "ma",
-        help="Ma, Chen & Moore: models #0-#9 fitted and undistorted in closed form",
+        help="Ma, Chen & Moore: models #0-#9 fitted and undistorted in closed form; "
+        "--table 3: calibrated on Zhang's images",
         description="Ma, Chen & Moore's radial models #0-#9 (Table II), each fitted to the "
-        "synthetic set-up of the Mallon study and then undistorting with its closed form.",
+        "synthetic set-up of the Mallon study and then undistorting with its closed form "
+        "(default, or --table 2). --table 3: Table III, each model calibrated (skew free) on "
+        "Zhang's five images: J, rank, k and the intrinsics beside the paper's.",
+    )
+    a.add_argument(
+        "--table",
+        type=int,
+        choices=(2, 3),
+        default=None,
+        help="2: the Table II models on the synthetic set-up (the default); 3: Table III",
     )
     a.add_argument("--format", choices=("markdown", "csv"), default="markdown")
     a.add_argument("-o", "--output", help="write the table here instead of stdout")
@@ -95,6 +105,17 @@ def run(a: argparse.Namespace) -> int:
         _write(a, mallon.to_csv(rows_m) if a.format == "csv" else mallon.to_markdown(rows_m))
         if a.plot:
             _plot(a.plot, lambda tmp: mallon.plot(rows_m, tmp))
+        return 0
+    if a.study == "ma" and a.table == 3:
+        from ..studies import ma_calibration
+
+        rows_t3 = ma_calibration.run()
+        _write(
+            a,
+            ma_calibration.to_csv(rows_t3)
+            if a.format == "csv"
+            else ma_calibration.to_markdown(rows_t3) + "\n",
+        )
         return 0
     if a.study == "ma":
         from ..studies import ma

@@ -28,6 +28,7 @@ from .._atomic import atomic_write
 COMMANDS = {
     "lensdist study mallon": "mallon",
     "lensdist study ma": "ma",
+    "lensdist study ma --table 3": "ma-3",
     "lensdist study drap": "drap",
     "lensdist study grompone --table 2": "grompone-2",
     "lensdist study grompone --table 3": "grompone-3",
@@ -44,12 +45,14 @@ DEFAULT_PATH = Path("docs") / "studies.md"
 
 def compute(key: str) -> Any:
     """The results of the study ``key`` (what its command computes)."""
-    from . import drap, grompone, ma, mallon
+    from . import drap, grompone, ma, ma_calibration, mallon
 
     if key == "mallon":
         return mallon.run() + mallon.run(noise=True)
     if key == "ma":
         return ma.run()
+    if key == "ma-3":
+        return ma_calibration.run()
     if key == "drap":
         return drap.run()
     if key.startswith("grompone-"):
@@ -59,12 +62,14 @@ def compute(key: str) -> Any:
 
 def markdown(key: str, results: Any) -> str:
     """What ``lensdist study …`` prints for ``key`` with ``results``, in markdown."""
-    from . import drap, grompone, ma, mallon
+    from . import drap, grompone, ma, ma_calibration, mallon
 
     if key == "mallon":
         return mallon.to_markdown(results)
     if key == "ma":
         return ma.to_markdown(results) + "\n"
+    if key == "ma-3":
+        return ma_calibration.to_markdown(results) + "\n"
     if key == "drap":
         return drap.to_markdown(results) + "\n"
     if key.startswith("grompone-"):
