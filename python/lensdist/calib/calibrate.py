@@ -46,6 +46,12 @@ UNDETERMINED = 1e-12
 #: left*.jpg: 0.50).
 PARALLEL_TOL = 0.05
 
+#: Below this many points ``threads=None`` runs the core on one thread: its calls then
+#: take 10–400 µs, the order of a thread pool's wake-up, and on a busy machine waiting
+#: for free cores cost far more (a 20-view calibration: 2.4 s on all cores of a loaded
+#: 2-core machine against 0.27 s on one).
+ONE_THREAD_BELOW = 20_000
+
 _SPEC = re.compile(r"([a-z]+)(\d+)")
 
 
@@ -400,6 +406,8 @@ def calibrate(
             f"calibrate: {m_points} points give {2 * m_points} equations for {n_free} "
             f"unknowns ({int(free.sum())} camera parameters and 6 per view)"
         )
+    if threads is None and m_points < ONE_THREAD_BELOW:
+        threads = 1
     prob = _Problem(fam, objs, imgs, threads)
     if init is None:
         poses = [_zhang.pose(k, h) for h in hs]
