@@ -276,3 +276,35 @@ def test_inches_scale_the_poses_not_the_camera():
     assert doc["params"]["fx"] == pytest.approx(base["params"]["fx"], rel=SAME_REL)
     t0, t1 = base["poses"][0]["tvec_mm"], doc["poses"][0]["tvec_mm"]
     np.testing.assert_allclose(t1, np.array(t0) * 25.4 / SQUARE_MM, rtol=SAME_REL)
+
+
+#: A circle grid's views rendered from a known pinhole camera (no distortion).
+CIRCLES_K = np.array([[600.0, 0.0, 321.0], [0.0, 600.0, 238.0], [0.0, 0.0, 1.0]])
+#: Blob centres land within 0.03 px of the projected centres (tests/test_detect.py); from
+#: 4 such views fx came 0.07 % (1.5σ) from the truth: 0.5 % is several σ.
+CIRCLES_FX_REL = 5e-3
+
+
+def test_asymmetric_circle_grid(tmp_path):
+    from test_detect import render_circles
+
+    obj = ld.target_points((4, 11), 20.0, "asymmetric_circles")
+    middle = obj.mean(axis=0)
+    for n, axis in enumerate([(1, 0, 0), (0, 1, 0), (1, 1, 0), (1, -1, 0)]):
+        rvec = np.array(axis, float) / np.linalg.norm(axis) * np.radians(25)
+        r = cv2.Rodrigues(rvec)[0]
+        t = np.array([0.0, 0.0, 450.0]) - r @ middle
+        uv = cv2.projectPoints(obj, rvec, t, CIRCLES_K, np.zeros(5))[0].reshape(-1, 2)
+        Image.fromarray(render_circles(uv, 7.0)).save(tmp_path / f"grid{n}.png")
+    args = [str(tmp_path), "--circles", "4x11", "--asymmetric", "--square", "2cm"]
+    rc, out, err = calibrate_cli([*args, "--model", "brown:k2", "--json", "--no-progress"])
+    assert rc == 0, err
+    doc = json.loads(out)
+    assert [r["status"] for r in doc["images"]] == ["detected"] * 4
+    assert doc["target"] == {"kind": "asymmetric_circles", "pattern": [4, 11], "spacing_mm": 20.0}
+    assert doc["params"]["fx"] == pytest.approx(CIRCLES_K[0, 0], rel=CIRCLES_FX_REL)
+    assert doc["params"]["cx"] == pytest.approx(CIRCLES_K[0, 2], rel=CIRCLES_FX_REL)
+    # The poses come out in mm: the board's middle 450 mm in front of the camera.
+    r0 = cv2.Rodrigues(np.array(doc["poses"][0]["rvec"]))[0]
+    z = (r0 @ middle + np.array(doc["poses"][0]["tvec_mm"]))[2]
+    assert z == pytest.approx(450.0, rel=CIRCLES_FX_REL)
