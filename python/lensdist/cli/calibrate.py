@@ -402,7 +402,8 @@ def run(a: argparse.Namespace) -> int:
     if a.plot:
         from ..calib.plot import plot_calibration
 
-        plot_calibration(cal, [p for p in pts if p is not None], a.plot, title=f"{spec}")
+        title = f"lensdist calibrate: {spec}, {len(idx)} views of the {target.what}"
+        plot_calibration(cal, [p for p in pts if p is not None], a.plot, title=title)
     if a.json:
         doc = as_json(
             cal,
