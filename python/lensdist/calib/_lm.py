@@ -101,11 +101,18 @@ def schur(nrm: Normal, da: Array, dp: Array) -> tuple[Array, Array, Array]:
 
 @dataclass(frozen=True)
 class Result:
+    """The solution; ``normal``: the undamped blocks of the last Jacobian, taken at the
+    state before the last step (a converged last step moves the projections by < 1e-10 px,
+    so they are the solution's to ~1e-10: what its covariance needs, without one more
+    Jacobian)."""
+
     state: State
     cost: float  # ½ Σ e²
     iterations: int
     converged: bool
     reason: str
+    normal: Normal | None = None
+    residuals: Array | None = None  # e at ``state``
 
 
 Evaluate = Callable[[State], tuple[Array, object]]
@@ -128,7 +135,7 @@ def solve(
     e, cache = evaluate(state)
     cost = _cost(e)
     if not np.isfinite(cost):
-        return Result(state, cost, 0, False, "the start has points with no projection")
+        return Result(state, cost, 0, False, "the start has points with no projection", None)
     m = len(e)
     lam, nu = LAMBDA_START, 2.0
     diag_a: Array | None = None
@@ -171,16 +178,16 @@ def solve(
             nu = 2.0
             need_jac = True
             if small_step or small_gain or cost == 0.0:
-                return Result(state, cost, it, True, "converged")
+                return Result(state, cost, it, True, "converged", nrm, e)
         else:
             if pred > 0 and jd2 <= STEP_PX**2 * m:
                 # The step is below what float64 resolves in the cost: at the minimum.
-                return Result(state, cost, it, True, "converged")
+                return Result(state, cost, it, True, "converged", nrm, e)
             lam *= nu
             nu *= 2.0
             if lam > LAMBDA_MAX:
-                return Result(state, cost, it, False, "LM stalled (λ grew past 1e16)")
-    return Result(state, cost, it, False, f"not converged in {max_iterations} iterations")
+                return Result(state, cost, it, False, "LM stalled (λ grew past 1e16)", nrm, e)
+    return Result(state, cost, it, False, f"not converged in {max_iterations} iterations", nrm, e)
 
 
 def _cost(e: Array) -> float:

@@ -25,8 +25,9 @@ RANK_TOL = 1e-6
 def normalizing(points: Array) -> Array:
     """Hartley's similarity taking ``points`` (N, 2) to zero mean and mean distance √2:
     without it the DLT's 9 columns differ by up to 1e11 in scale (pixels² vs 1)."""
-    c = points.mean(axis=0)
-    d = float(np.mean(np.hypot(*(points - c).T)))
+    n = len(points)
+    c = points.sum(axis=0) / n
+    d = np.sqrt(np.square(points - c).sum(axis=1)).sum() / n
     s = np.sqrt(2.0) / d if d > 0 else 1.0
     return np.array([[s, 0.0, -s * c[0]], [0.0, s, -s * c[1]], [0.0, 0.0, 1.0]])
 
@@ -35,18 +36,19 @@ def homography(src: Array, dst: Array) -> Array:
     """The DLT homography H with dst ~ H src for (N, 2) point sets, N ≥ 4, normalized so
     that H[2, 2] = 1 where possible (else ‖H‖ = 1)."""
     ts, td = normalizing(src), normalizing(dst)
-    s = src @ ts[:2, :2].T + ts[:2, 2]
-    d = dst @ td[:2, :2].T + td[:2, 2]
-    n = len(s)
-    a = np.zeros((2 * n, 9))
-    one = np.ones(n)
-    a[0::2, 0:3] = np.column_stack([s, one])
-    a[0::2, 6:9] = -d[:, :1] * np.column_stack([s, one])
-    a[1::2, 3:6] = np.column_stack([s, one])
-    a[1::2, 6:9] = -d[:, 1:] * np.column_stack([s, one])
+    n = len(src)
+    sh = np.ones((n, 3))
+    sh[:, :2] = src * ts[0, 0] + ts[:2, 2]
+    d = dst * td[0, 0] + td[:2, 2]
+    a = np.zeros((n, 2, 9))
+    a[:, 0, 0:3] = sh
+    a[:, 0, 6:9] = -d[:, :1] * sh
+    a[:, 1, 3:6] = sh
+    a[:, 1, 6:9] = -d[:, 1:] * sh
+    a2 = a.reshape(2 * n, 9)
     # The eigenvector of AᵀA's smallest eigenvalue is A's last right singular vector; on
     # normalized points its squared condition is harmless for a start, at 1/10 the cost.
-    h = np.linalg.eigh(a.T @ a)[1][:, 0].reshape(3, 3)
+    h = np.linalg.eigh(a2.T @ a2)[1][:, 0].reshape(3, 3)
     out = np.linalg.solve(td, h @ ts)
     return np.asarray(out / out[2, 2] if abs(out[2, 2]) > 1e-12 * np.abs(out).max() else out)
 

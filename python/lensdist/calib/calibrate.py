@@ -302,37 +302,16 @@ class _Problem:
         )
 
 
-def _distortion_estimate(prob: _Problem, st: _lm.State, free: Mask) -> _lm.State:
-    """Zhang's linear estimate of the distortion with K and the poses held (Sec. 3.3): one
-    Gauss–Newton step on the distortion parameters alone, exact for a family linear in
-    them; kept only if it lowers the cost."""
-    e, cache = prob.evaluate(st)
-    n0 = len(INTRINSICS)
-    dfree = free.copy()
-    dfree[:n0] = False
-    if not dfree.any() or cache is None:
-        return st
-    j = prob.jacobian(st, cache)[np.flatnonzero(dfree)].reshape(int(dfree.sum()), -1).T
-    step = np.linalg.lstsq(j, -e.reshape(-1), rcond=None)[0]
-    a = st.a.copy()
-    a[dfree] += step
-    trial = _lm.State(a, st.rs, st.ts)
-    e_new, _ = prob.evaluate(trial)
-    return trial if np.sum(e_new * e_new) < np.sum(e * e) else st
-
-
 def _covariance(
-    prob: _Problem, st: _lm.State, free: Mask, names: tuple[str, ...], dof: int, cost: float
+    nrm: _lm.Normal | None, free: Mask, names: tuple[str, ...], dof: int, cost: float
 ) -> tuple[Array, list[str]]:
-    """σ² S⁻¹ over the free parameters (S the reduced normal matrix, the poses
+    """σ² S⁻¹ over the free parameters (S the reduced normal matrix of ``nrm``, the poses
     marginalized), embedded in zeros for the fixed ones; and warnings for directions the
     data do not determine."""
     cov = np.zeros((len(names), len(names)))
-    if not free.any():
+    if not free.any() or nrm is None:
         return cov, []  # everything held: only the poses were fitted
-    e, cache = prob.evaluate(st)
-    nrm = _lm.normal_equations(prob.jacobian(st, cache), e, np.flatnonzero(free), prob.starts)
-    s, _, _ = _lm.schur(nrm, np.zeros(int(free.sum())), np.zeros((len(prob.starts), 6)))
+    s, _, _ = _lm.schur(nrm, np.zeros(int(free.sum())), np.zeros((len(nrm.gp), 6)))
     d = np.sqrt(np.maximum(np.diag(s), 1e-300))
     eq = s / np.outer(d, d)
     w, vec = np.linalg.eigh(eq)
@@ -415,20 +394,18 @@ def calibrate(
     else:
         rs, ts = _init_poses(k, fam.model(theta), objs, imgs)
     st = _lm.State(a0, rs, ts)
-    if init is None:
-        st = _distortion_estimate(prob, st, free)
     res = _lm.solve(prob.evaluate, prob.jacobian, st, free, prob.starts, MAX_ITERATIONS)
     if not np.isfinite(res.cost):
         raise ValueError(f"calibrate: {res.reason} (is the starting camera right?)")
     if not res.converged:
         warnings.append(f"Levenberg–Marquardt: {res.reason}")
     st = res.state
-    e, _ = prob.evaluate(st)
+    e = res.residuals if res.residuals is not None else prob.evaluate(st)[0]
     resid = -e
     sq = np.sum(resid * resid, axis=1)
     objective = float(np.sum(sq))
     per_view = np.sqrt(np.add.reduceat(sq, prob.starts) / np.diff([*prob.starts, m_points]))
-    cov, w = _covariance(prob, st, free, names, 2 * m_points - n_free, res.cost)
+    cov, w = _covariance(res.normal, free, names, 2 * m_points - n_free, res.cost)
     warnings += w
     outliers = _outliers(per_view)
     if outliers:
