@@ -6,14 +6,13 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import cv2  # a test dependency (pyproject's [test] extra): the oracle here
 import numpy as np
 import pytest
 from test_calibrate_scenes import SIZE, scene, target, values
 
 import lensdist as ld
 from lensdist.calib import parse_model
-
-cv2 = pytest.importorskip("cv2")
 
 ROOT = Path(__file__).resolve().parents[1]
 LEFT = sorted((ROOT / "examples" / "left").glob("left*.jpg"))
@@ -295,15 +294,15 @@ def parallel_views(tilt):
 
 
 @pytest.mark.parametrize("tilt", [0.0, 0.4])
-def test_parallel_views_are_flagged_or_an_error(tilt):
-    obj, imgs = parallel_views(tilt)
-    try:
-        cal = ld.calibrate(obj, imgs, SIZE)
-    except ValueError as e:
-        assert "parallel" in str(e) and "rank-deficient" in str(e)
-    else:
-        assert any("4 views' target planes are (nearly) parallel" in w and "rank-deficient" in w
-                   for w in cal.warnings)  # fmt: skip
+def test_parallel_views_are_flagged(tilt):
+    cal = ld.calibrate(*parallel_views(tilt), SIZE)
+    assert any(
+        w.startswith("the 4 views' target planes are (nearly) parallel") and "rank-deficient" in w
+        for w in cal.warnings
+    )
+    # And what follows from it is flagged too: LM wanders along the undetermined focal
+    # length (fx came out 7213 and 1402 px for a true 800).
+    assert not cal.converged or any("do not determine" in w for w in cal.warnings)
 
 
 def test_outlier_view_is_flagged():
@@ -328,13 +327,12 @@ def test_undetermined_parameters_are_flagged(views):
 
 
 def test_opencv_layouts_of_points_are_accepted(views):
-    # OpenCV's (N, 1, 2) float32 corners and (N, 3) float32 board, upcast exactly.
+    # OpenCV's (N, 1, 2) float32 corners and (N, 3) float32 board: the upcast to float64
+    # is exact, so the result is that of the same values given as float64 (N, 2).
     obj, imgs = views
-    a = ld.calibrate(obj, imgs, SIZE, layout={"k": 2})
+    obj32, imgs32 = obj.astype(np.float32), [i.astype(np.float32) for i in imgs]
+    a = ld.calibrate(obj32, [i[:, None, :] for i in imgs32], SIZE, layout={"k": 2})
     b = ld.calibrate(
-        obj.astype(np.float32), [i.astype(np.float32)[:, None, :] for i in imgs], SIZE,
-        layout={"k": 2},
-    )  # fmt: skip
-    np.testing.assert_allclose(
-        values(a), values(b), rtol=1e-3
-    )  # float32 rounding of the input: ~1e-5 px
+        obj32.astype(np.float64), [i.astype(np.float64) for i in imgs32], SIZE, layout={"k": 2}
+    )
+    np.testing.assert_array_equal(values(a), values(b))

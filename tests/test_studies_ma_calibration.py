@@ -77,7 +77,7 @@ def test_docs_table_is_the_study_output(rows):
     )
 
 
-def test_command_prints_the_table_and_csv(rows, monkeypatch, capsys):
+def test_command_prints_the_table_and_csv(rows, monkeypatch, capsys, tmp_path):
     monkeypatch.setattr(ma_calibration, "run", lambda: rows)
     assert main(["study", "ma", "--table", "3"]) == 0
     assert capsys.readouterr().out == ma_calibration.to_markdown(rows) + "\n"
@@ -86,6 +86,9 @@ def test_command_prints_the_table_and_csv(rows, monkeypatch, capsys):
     assert list(table[0]) == list(ma_calibration.CSV_COLUMNS) and len(table) == 10
     assert float(table[9]["J"]) == rows[9].J
     assert [float(v) for v in table[8]["paper_k"].split()] == [1.6457, 1.6115, 0.4054]
+    out = tmp_path / "t3.md"
+    assert main(["study", "ma", "--table", "3", "-o", str(out)]) == 0
+    assert out.read_text(encoding="utf-8") == ma_calibration.to_markdown(rows) + "\n"
 
 
 def test_table_2_is_the_default(monkeypatch, capsys):
