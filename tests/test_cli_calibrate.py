@@ -308,3 +308,19 @@ def test_asymmetric_circle_grid(tmp_path):
     r0 = cv2.Rodrigues(np.array(doc["poses"][0]["rvec"]))[0]
     z = (r0 @ middle + np.array(doc["poses"][0]["tvec_mm"]))[2]
     assert z == pytest.approx(450.0, rel=CIRCLES_FX_REL)
+
+
+def test_jobs_do_not_change_the_result():
+    one = calibrate_cli([*map(str, LEFT[:6]), *ARGS, "--jobs", "1"])
+    three = calibrate_cli([*map(str, LEFT[:6]), *ARGS, "--jobs", "3"])
+    assert one[0] == three[0] == 0 and one[1] == three[1]
+
+
+def test_a_refused_calibration_lists_the_detections_first(monkeypatch):
+    def refuse(*args, **kwargs):
+        raise ValueError("calibrate: refused for the test")
+
+    monkeypatch.setattr(cli_calibrate, "calibrate", refuse)
+    rc, out, err = calibrate_cli([*map(str, LEFT[:3]), *ARGS])
+    assert rc == 2 and err == "lensdist calibrate: error: calibrate: refused for the test\n"
+    assert out.splitlines() == [f"{p}: 54 points" for p in LEFT[:3]]

@@ -390,7 +390,13 @@ def run(a: argparse.Namespace) -> int:
     size = _one_size(images)
     obj = target_points(target.pattern, target.spacing_mm, target.kind)
     pts = [images[i].points for i in idx]
-    cal = calibrate([obj] * len(idx), pts, size, model=spec, fix=fixed, skew=a.skew)
+    try:
+        cal = calibrate([obj] * len(idx), pts, size, model=spec, fix=fixed, skew=a.skew)
+    except ValueError:
+        if not a.json:
+            # What was detected, so the one-line refusal that follows can be placed.
+            print("\n".join(image_lines(images, target.what)))
+        raise
     if not a.json:
         print("\n".join(image_lines(images, target.what, cal)))
         print("\n".join(summary_lines(cal, images, spec, a.skew)))
