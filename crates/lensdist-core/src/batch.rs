@@ -217,24 +217,74 @@ pub(crate) fn direct_row_f32<M: Model>(m: &M, y: f64, frame: &Frame, out: &mut [
         // SAFETY: as above.
         #[cfg(target_arch = "x86_64")]
         Simd::Avx2 => unsafe { direct_row_avx2(m, y, frame, out) },
-        _ => direct_row_serial(m, y, frame, out),
+        _ => direct_row_serial(m, y, frame, out, store_pairs),
     }
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f,avx512dq,avx512vl,avx2,fma")]
 unsafe fn direct_row_avx512<M: Model>(m: &M, y: f64, frame: &Frame, out: &mut [f32]) -> usize {
-    direct_row_serial(m, y, frame, out)
+    direct_row_serial(m, y, frame, out, |o, x, y| {
+        // SAFETY: the features are enabled for this function.
+        unsafe { store_pairs_avx2(o, x, y) }
+    })
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
 unsafe fn direct_row_avx2<M: Model>(m: &M, y: f64, frame: &Frame, out: &mut [f32]) -> usize {
-    direct_row_serial(m, y, frame, out)
+    direct_row_serial(m, y, frame, out, |o, x, y| {
+        // SAFETY: the features are enabled for this function.
+        unsafe { store_pairs_avx2(o, x, y) }
+    })
+}
+
+/// Rounds a block's x and y lanes to float32 and writes them interleaved, `o[2l] = x[l]`,
+/// `o[2l + 1] = y[l]`; returns how many x lanes are NaN (the kernels mark a missing point
+/// NaN in both coordinates). The same rounding as `as f32`, in four vector instructions.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+#[inline]
+unsafe fn store_pairs_avx2(o: &mut [f32], x: Lanes<DIRECT_LANES>, y: Lanes<DIRECT_LANES>) -> usize {
+    use std::arch::x86_64::*;
+    debug_assert_eq!(o.len(), 2 * DIRECT_LANES);
+    let p = x.0.as_ptr();
+    let q = y.0.as_ptr();
+    // SAFETY: the lanes hold 8 values each and `o` 16 (checked by the callers' chunking).
+    unsafe {
+        let x0 = _mm256_cvtpd_ps(_mm256_loadu_pd(p));
+        let x1 = _mm256_cvtpd_ps(_mm256_loadu_pd(p.add(4)));
+        let y0 = _mm256_cvtpd_ps(_mm256_loadu_pd(q));
+        let y1 = _mm256_cvtpd_ps(_mm256_loadu_pd(q.add(4)));
+        let d = o.as_mut_ptr();
+        _mm_storeu_ps(d, _mm_unpacklo_ps(x0, y0));
+        _mm_storeu_ps(d.add(4), _mm_unpackhi_ps(x0, y0));
+        _mm_storeu_ps(d.add(8), _mm_unpacklo_ps(x1, y1));
+        _mm_storeu_ps(d.add(12), _mm_unpackhi_ps(x1, y1));
+        let nan = _mm_movemask_ps(_mm_cmpunord_ps(x0, x0)) | (_mm_movemask_ps(_mm_cmpunord_ps(x1, x1)) << 4);
+        nan.count_ones() as usize
+    }
+}
+
+/// [`store_pairs_avx2`] in portable code.
+#[inline(always)]
+fn store_pairs(o: &mut [f32], ox: Lanes<DIRECT_LANES>, oy: Lanes<DIRECT_LANES>) -> usize {
+    let (fx, fy) = (ox.0.map(|v| v as f32), oy.0.map(|v| v as f32));
+    for l in 0..DIRECT_LANES {
+        o[2 * l] = fx[l];
+        o[2 * l + 1] = fy[l];
+    }
+    fx.iter().filter(|v| v.is_nan()).count()
 }
 
 #[inline(always)]
-fn direct_row_serial<M: Model>(m: &M, y: f64, frame: &Frame, out: &mut [f32]) -> usize {
+fn direct_row_serial<M: Model>(
+    m: &M,
+    y: f64,
+    frame: &Frame,
+    out: &mut [f32],
+    store: impl Fn(&mut [f32], Lanes<DIRECT_LANES>, Lanes<DIRECT_LANES>) -> usize,
+) -> usize {
     const W: usize = DIRECT_LANES;
     let end = m.domain_end();
     let end2 = end * end;
@@ -242,32 +292,23 @@ fn direct_row_serial<M: Model>(m: &M, y: f64, frame: &Frame, out: &mut [f32]) ->
     let yl = Lanes([y; W]);
     let offsets = Lanes(std::array::from_fn(|l| l as f64));
     let mut invalid = 0;
-    for (b, o) in out.chunks_mut(2 * W).enumerate() {
-        let len = o.len() / 2;
+    let n = out.len() / 2;
+    let mut blocks = out.chunks_exact_mut(2 * W);
+    for (b, o) in (&mut blocks).enumerate() {
+        let (ox, oy) = direct_lanes(m, &lp, offsets + (b * W) as f64, yl, frame, end2);
+        invalid += store(o, ox, oy);
+    }
+    let o = blocks.into_remainder();
+    let len = o.len() / 2;
+    if len > 0 {
         // A short last block repeats its last pixel, as the batch kernels pad.
-        let xl = if len == W {
-            offsets + (b * W) as f64
-        } else {
-            Lanes(std::array::from_fn(|l| (b * W + l.min(len - 1)) as f64))
-        };
+        let first = n - len;
+        let xl = Lanes(std::array::from_fn(|l| (first + l.min(len - 1)) as f64));
         let (ox, oy) = direct_lanes(m, &lp, xl, yl, frame, end2);
-        if len == W {
-            // Converted as whole lanes, then interleaved: one vector conversion each.
-            let (fx, fy) = (ox.0.map(|v| v as f32), oy.0.map(|v| v as f32));
-            let mut pair = [0.0f32; 2 * W];
-            for l in 0..W {
-                pair[2 * l] = fx[l];
-                pair[2 * l + 1] = fy[l];
-            }
-            o.copy_from_slice(&pair);
-            // The kernel marks a missing point NaN in both coordinates.
-            invalid += fx.iter().filter(|v| v.is_nan()).count();
-        } else {
-            for l in 0..len {
-                o[2 * l] = ox.0[l] as f32;
-                o[2 * l + 1] = oy.0[l] as f32;
-                invalid += ox.0[l].is_nan() as usize;
-            }
+        for l in 0..len {
+            o[2 * l] = ox.0[l] as f32;
+            o[2 * l + 1] = oy.0[l] as f32;
+            invalid += ox.0[l].is_nan() as usize;
         }
     }
     invalid
@@ -654,6 +695,66 @@ fn inverse_serial<M: Model, const B: usize>(
         }
         inf.put(blocks * B, &info, rest);
     }
+}
+
+/// One row of an image map through the exact inverse, fused: the pixels (i, `y`) for
+/// i < `out.len() / 2` go through the same blocks as [`inverse_in`] (the same arithmetic
+/// and the same padding of a short last block, so the same results) and are written as
+/// float32 `(x, y)`, with no float64 buffers in between. Returns how many are NaN.
+pub(crate) fn inverse_row_f32<M: Model>(m: &M, y: f64, opts: &InverseOptions, frame: &Frame, out: &mut [f32]) -> usize {
+    match simd() {
+        // SAFETY: `simd` returns a level only where the CPU has its features.
+        #[cfg(target_arch = "x86_64")]
+        Simd::Avx512 => unsafe { inverse_row_avx512(m, y, opts, frame, out) },
+        // SAFETY: as above.
+        #[cfg(target_arch = "x86_64")]
+        Simd::Avx2 => unsafe { inverse_row_avx2(m, y, opts, frame, out) },
+        _ => inverse_row_serial::<M, BLOCK>(m, y, opts, frame, out),
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx512dq,avx512vl,avx2,fma")]
+unsafe fn inverse_row_avx512<M: Model>(m: &M, y: f64, opts: &InverseOptions, frame: &Frame, out: &mut [f32]) -> usize {
+    inverse_row_serial::<M, WIDE_BLOCK>(m, y, opts, frame, out)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn inverse_row_avx2<M: Model>(m: &M, y: f64, opts: &InverseOptions, frame: &Frame, out: &mut [f32]) -> usize {
+    inverse_row_serial::<M, BLOCK>(m, y, opts, frame, out)
+}
+
+#[inline(always)]
+fn inverse_row_serial<M: Model, const B: usize>(
+    m: &M,
+    y: f64,
+    opts: &InverseOptions,
+    frame: &Frame,
+    out: &mut [f32],
+) -> usize {
+    let dp = lift::<2>(m.params());
+    let n = out.len() / 2;
+    let mut q = [[0.0; 2]; B];
+    let mut x = [[0.0; 2]; B];
+    let mut info = BlockInfo::<B>::default();
+    let mut invalid = 0;
+    for (b, o) in out.chunks_mut(2 * B).enumerate() {
+        let len = o.len() / 2;
+        // A short last block repeats its last pixel, as `inverse_serial` pads.
+        for l in 0..B {
+            q[l] = frame.pre.apply([(b * B + l.min(len - 1)) as f64, y]);
+        }
+        invert_block(m, &dp, &q, opts, &mut x, &mut info);
+        for l in 0..len {
+            let p = frame.post.apply(x[l]);
+            o[2 * l] = p[0] as f32;
+            o[2 * l + 1] = p[1] as f32;
+            invalid += (p[0].is_nan() | p[1].is_nan()) as usize;
+        }
+    }
+    debug_assert_eq!(n, out.len() / 2);
+    invalid
 }
 
 /// The 2×2 point Jacobian of the direct map, row-major, for every point.

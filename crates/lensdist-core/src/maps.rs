@@ -8,7 +8,7 @@
 //! results to float32. The kernels give a point the same result wherever it stands in a
 //! batch, so a map equals the point API at every pixel and does not depend on `threads`.
 
-use crate::batch::{self, with_threads, Frame, InfoOut};
+use crate::batch::{self, with_threads, Frame};
 use crate::invert::InverseOptions;
 use crate::model::Model;
 use rayon::prelude::*;
@@ -75,7 +75,14 @@ pub(crate) fn map_rows<M: Model>(
     dst: &mut [f32],
 ) -> usize {
     let rows = dst.len() / (2 * width);
-    if matches!(kind, MapKind::Direct) && M::LANE_MAP {
+    if let MapKind::Inverse(opts) = kind {
+        return dst
+            .chunks_exact_mut(2 * width)
+            .enumerate()
+            .map(|(r, d)| batch::inverse_row_f32(m, (first_row + r) as f64, opts, frame, d))
+            .sum();
+    }
+    if M::LANE_MAP {
         return dst
             .chunks_exact_mut(2 * width)
             .enumerate()
@@ -93,15 +100,12 @@ pub(crate) fn map_rows<M: Model>(
         for p in src.chunks_exact_mut(2) {
             p[1] = y;
         }
-        match kind {
-            MapKind::Direct => batch::direct_in(m, &src, &mut res, frame, 1),
-            MapKind::Inverse(opts) => batch::inverse_in(m, &src, &mut res, InfoOut::Skip, opts, frame, 1),
+        batch::direct_in(m, &src, &mut res, frame, 1);
+        // Two plain passes (convert, then count) vectorize; one with a branchy count did not.
+        for (o, v) in d.iter_mut().zip(&res) {
+            *o = *v as f32;
         }
-        for (o, v) in d.chunks_exact_mut(2).zip(res.chunks_exact(2)) {
-            o[0] = v[0] as f32;
-            o[1] = v[1] as f32;
-            invalid += (v[0].is_nan() || v[1].is_nan()) as usize;
-        }
+        invalid += d.chunks_exact(2).filter(|p| p[0].is_nan() | p[1].is_nan()).count();
     }
     invalid
 }

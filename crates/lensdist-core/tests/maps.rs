@@ -1,5 +1,5 @@
 //! Image maps: every model's map equals its batch kernel on the same pixels (rounded to
-//! float32), for both directions, whatever the thread count.
+//! float32), for both directions, whatever the thread count and the row length.
 
 use lensdist_core::batch::{Affine, Frame};
 use lensdist_core::{InfoOut, InverseOptions, MapKind, REGISTRY};
@@ -14,7 +14,13 @@ fn frame() -> Frame {
 
 #[test]
 fn map_equals_point_kernels() {
-    let (w, h) = (64usize, 48usize);
+    // 64 columns fill the row kernels' blocks exactly; 61 leave a short last block.
+    for (w, h) in [(64usize, 48usize), (61, 5)] {
+        map_equals_point_kernels_at(w, h);
+    }
+}
+
+fn map_equals_point_kernels_at(w: usize, h: usize) {
     let mut pts = Vec::with_capacity(2 * w * h);
     for v in 0..h {
         for u in 0..w {
