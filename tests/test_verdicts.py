@@ -311,3 +311,13 @@ def test_kannala_brandt_past_90_degrees_has_no_ideal_point():
     x, info = m.undistort(np.array([[0.98 * bound, 0.0], [1.02 * bound, 0.0]]), return_info=True)
     assert info.status.tolist() == [Status.CONVERGED, Status.OUTSIDE_DOMAIN]
     assert np.isfinite(x[0]).all() and np.isnan(x[1]).all()
+
+
+def test_fov_refuses_a_rescale_it_cannot_do():
+    # tan(ω/2) fixes the unit radius: the lens in units 100× larger is no FOV model with
+    # scaled parameters (ω/100 maps 30 to 30.64 where the lens gives 30), so rescaled
+    # must refuse rather than return another lens.
+    m = ld.model("fov", [0.0, 0.9])
+    assert m.param_units[1] == "rad"
+    with pytest.raises(ValueError, match=r"omega \(unit rad\) does not scale"):
+        m.rescaled(100.0)

@@ -4,8 +4,8 @@
 //! r' = r f(r),  f(r) = k0 + tan(ω r) / (2 r tan(ω/2)) + k2 r² + k3 r³ + … + kn rⁿ
 //! ```
 //!
-//! Parameters `k0, ω, k2..kn` (layout `k = n + 1`: ω takes the place of k1); ω in L^-1,
-//! k_i in L^-i. The FOV term tends to ω / (2 tan(ω/2)) ≈ 1 at the centre.
+//! Parameters `k0, ω, k2..kn` (layout `k = n + 1`: ω takes the place of k1); ω in radians
+//! (the view angle at r = 1, so the model is tied to its unit), k_i in L^-i. The FOV term tends to ω / (2 tan(ω/2)) ≈ 1 at the centre.
 //!
 //! **Decision.** Eq. 3 alone is f = tan(ω r)/(2 r tan(ω/2)); Table 1's "FOV 3°" lists k0 =
 //! 1, ω, k2, k3 and maps the undistorted radius 501.4 px to 1050 px. Only f = k0 + FOV term
@@ -89,7 +89,10 @@ impl Model for Fov {
     }
     fn param_specs(&self) -> Vec<ParamSpec> {
         let n = self.params.len();
-        let units = (0..n).map(|i| if i == 1 { "L^-1".to_string() } else { format!("L^-{i}") });
+        // ω is the view angle at the unit radius (tan(ω/2) fixes that radius), not a
+        // length to the −1: the model does not rescale with the unit, and saying "rad"
+        // makes `rescaled` refuse instead of returning a different lens.
+        let units = (0..n).map(|i| if i == 1 { "rad".to_string() } else { format!("L^-{i}") });
         specs(Self::names(n), units.collect())
     }
     fn params(&self) -> &[f64] {
