@@ -1,7 +1,7 @@
 //! Batch kernels over flat `[x0, y0, x1, y1, …]` buffers, split across a rayon pool.
 
 use crate::invert::{invert_block, BlockInfo, InverseOptions, PointInfo};
-use crate::model::{lift, param_jacobian, Model, BLOCK, WIDE_BLOCK};
+use crate::model::{lift, param_jacobian_into, param_passes, Model, BLOCK, WIDE_BLOCK};
 use crate::scalar::Lanes;
 use rayon::prelude::*;
 use std::sync::{Arc, Mutex, OnceLock};
@@ -788,8 +788,9 @@ pub fn jacobian_params<M: Model>(m: &M, pts: &[f64], out: &mut [f64], threads: u
         pts.par_chunks(2 * CHUNK_POINTS)
             .zip(out.par_chunks_mut(2 * np * CHUNK_POINTS))
             .for_each(|(s, d)| {
+                let passes = param_passes(m);
                 for (p, o) in s.chunks_exact(2).zip(d.chunks_exact_mut(2 * np)) {
-                    o.copy_from_slice(&param_jacobian(m, [p[0], p[1]]));
+                    param_jacobian_into(m, &passes, [p[0], p[1]], o);
                 }
             })
     })

@@ -327,32 +327,48 @@ pub fn dual_jacobian<M: Model>(m: &M, params: &[Dual<2>], p: [f64; 2]) -> ([f64;
 
 /// Number of parameter directions carried per pass when differentiating with respect to
 /// the parameters: a Jacobian of P parameters takes ⌈P / PARAM_CHUNK⌉ passes.
-const PARAM_CHUNK: usize = 4;
+pub const PARAM_CHUNK: usize = 4;
+
+/// The parameters lifted for each pass of [`param_jacobian_into`]: pass k carries the
+/// derivatives of parameters k·C .. (k + 1)·C (C = PARAM_CHUNK). Built once per batch,
+/// not per point: the allocations cost more than a point's map.
+pub fn param_passes<M: Model>(m: &M) -> Vec<Vec<Dual<PARAM_CHUNK>>> {
+    let base = m.params();
+    (0..base.len())
+        .step_by(PARAM_CHUNK)
+        .map(|start| {
+            base.iter()
+                .enumerate()
+                .map(|(i, &v)| {
+                    if i >= start && i < start + PARAM_CHUNK {
+                        Dual::var(v, i - start)
+                    } else {
+                        Dual::cst(v)
+                    }
+                })
+                .collect()
+        })
+        .collect()
+}
+
+/// Jacobian of the direct map with respect to the parameters at `p`, row-major 2×P, into
+/// `out` (2·P values), from the lifted `passes` of [`param_passes`].
+pub fn param_jacobian_into<M: Model>(m: &M, passes: &[Vec<Dual<PARAM_CHUNK>>], p: [f64; 2], out: &mut [f64]) {
+    let np = m.params().len();
+    debug_assert_eq!(out.len(), 2 * np);
+    let pt = [Dual::<PARAM_CHUNK>::cst(p[0]), Dual::cst(p[1])];
+    for (k, params) in passes.iter().enumerate() {
+        let start = k * PARAM_CHUNK;
+        let end = (start + PARAM_CHUNK).min(np);
+        let v = m.map(params, pt);
+        out[start..end].copy_from_slice(&v[0].eps[..end - start]);
+        out[np + start..np + end].copy_from_slice(&v[1].eps[..end - start]);
+    }
+}
 
 /// Jacobian of the direct map with respect to the parameters at `p`, row-major 2×P.
 pub fn param_jacobian<M: Model>(m: &M, p: [f64; 2]) -> Vec<f64> {
-    let base = m.params();
-    let np = base.len();
-    let mut jac = vec![0.0; 2 * np];
-    let pt = [Dual::<PARAM_CHUNK>::cst(p[0]), Dual::cst(p[1])];
-    let mut start = 0;
-    while start < np {
-        let params: Vec<Dual<PARAM_CHUNK>> = base
-            .iter()
-            .enumerate()
-            .map(|(i, &v)| {
-                if i >= start && i < start + PARAM_CHUNK {
-                    Dual::var(v, i - start)
-                } else {
-                    Dual::cst(v)
-                }
-            })
-            .collect();
-        let out = m.map(&params, pt);
-        let end = (start + PARAM_CHUNK).min(np);
-        jac[start..end].copy_from_slice(&out[0].eps[..end - start]);
-        jac[np + start..np + end].copy_from_slice(&out[1].eps[..end - start]);
-        start += PARAM_CHUNK;
-    }
+    let mut jac = vec![0.0; 2 * m.params().len()];
+    param_jacobian_into(m, &param_passes(m), p, &mut jac);
     jac
 }

@@ -86,7 +86,7 @@ def views(object_points: Any, image_points: Any) -> tuple[list[Array], list[Arra
             )
         objs = [_array(p, f"object_points[{v}]", (2, 3)) for v, p in enumerate(objs_in)]
         names = [f"object_points[{v}]" for v in range(len(objs))]
-    out_obj = []
+    out_obj: list[Array] = []
     for v, (o, i, name) in enumerate(zip(objs, imgs, names, strict=True)):
         if len(o) != len(i):
             raise ValueError(
@@ -109,7 +109,9 @@ def views(object_points: Any, image_points: Any) -> tuple[list[Array], list[Arra
                 f"view {v}: {name} row {r} has Z = {float(o[r, 2])!r}; the target must be planar "
                 "with Z = 0 (Zhang's start needs a plane)"
             )
-        if _rank2(o[:, :2]) < COLLINEAR_TOL:
+        # One target seen in every view is checked once (an SVD per view adds up).
+        seen = bool(out_obj) and o.shape == out_obj[-1].shape and np.array_equal(o, out_obj[-1])
+        if not seen and _rank2(o[:, :2]) < COLLINEAR_TOL:
             raise ValueError(
                 f"view {v}: the points of {name} are collinear; a planar "
                 "target needs points spanning the plane"

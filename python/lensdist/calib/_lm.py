@@ -64,20 +64,25 @@ def normal_equations(j: Array, e: Array, cols: Index, starts: Index) -> Normal:
     # [free rows | pose | e] per view, padded with zero columns to the largest view
     # (zeros add nothing), so that one batched product gives every view's U_v, W_v, V_v,
     # ga_v and gp_v.
-    full = np.empty((n + 7, m, 2))
-    full[:n] = j[cols]
-    full[n : n + 6] = j[-6:]
-    full[n + 6] = e
     counts = np.diff([*starts.tolist(), m])
     nv, top = len(starts), int(counts.max())
     if np.all(counts == top):
-        blocks = full.reshape(n + 7, nv, 2 * top).transpose(1, 0, 2)
+        # Equal views: each row of j is already its views' blocks; copy them straight
+        # into view-major order (one strided copy per row, no intermediate array).
+        blocks = np.empty((nv, n + 7, 2 * top))
+        jr = j.reshape(len(j), nv, 2 * top)
+        for i, c in enumerate([*cols.tolist(), *range(len(j) - 6, len(j))]):
+            blocks[:, i] = jr[c]
+        blocks[:, n + 6] = e.reshape(nv, 2 * top)
     else:
+        full = np.empty((n + 7, m, 2))
+        full[:n] = j[cols]
+        full[n : n + 6] = j[-6:]
+        full[n + 6] = e
         padded = np.zeros((n + 7, nv, top, 2))
         within = np.arange(m) - np.repeat(starts, counts)
         padded[:, np.repeat(np.arange(nv), counts), within] = full
-        blocks = padded.reshape(n + 7, nv, 2 * top).transpose(1, 0, 2)
-    blocks = np.ascontiguousarray(blocks)
+        blocks = np.ascontiguousarray(padded.reshape(n + 7, nv, 2 * top).transpose(1, 0, 2))
     g = np.matmul(blocks, blocks.transpose(0, 2, 1))  # (V, n + 7, n + 7)
     return Normal(
         U=g[:, :n, :n].sum(axis=0),

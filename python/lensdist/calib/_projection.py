@@ -80,9 +80,14 @@ def project(
 
     ``k5`` is (fx, fy, skew, cx, cy); ``rs`` (V, 3, 3), ``ts`` (V, 3) the poses;
     ``obj`` (M, 3) the target points, view v's in rows ``bounds[v]``."""
-    xc = np.empty_like(obj)
-    for v, (lo, hi) in enumerate(bounds):
-        xc[lo:hi] = obj[lo:hi] @ rs[v].T + ts[v]
+    n = bounds[0][1] - bounds[0][0]
+    if all(hi - lo == n for lo, hi in bounds):
+        # One target in every view: all poses in one batched product.
+        xc = (obj.reshape(len(bounds), n, 3) @ rs.transpose(0, 2, 1) + ts[:, None]).reshape(-1, 3)
+    else:
+        xc = np.empty_like(obj)
+        for v, (lo, hi) in enumerate(bounds):
+            xc[lo:hi] = obj[lo:hi] @ rs[v].T + ts[v]
     x = xc[:, :2] / xc[:, 2:]
     xd = distort(m, x, threads)
     fx, fy, s, cx, cy = k5

@@ -53,6 +53,43 @@ def homography(src: Array, dst: Array) -> Array:
     return np.asarray(out / out[2, 2] if abs(out[2, 2]) > 1e-12 * np.abs(out).max() else out)
 
 
+def homographies(srcs: list[Array], dsts: list[Array]) -> list[Array]:
+    """:func:`homography` of each pair; views with equal point counts (the usual case: one
+    target) are solved together in batched arrays, which costs what two views do alone."""
+    if len({len(x) for x in srcs}) != 1 or len(srcs) < 2:
+        return [homography(a, b) for a, b in zip(srcs, dsts, strict=True)]
+    src, dst = np.stack(srcs), np.stack(dsts)  # (V, N, 2)
+    ts, td = _normalizing_batch(src), _normalizing_batch(dst)
+    v, n = src.shape[:2]
+    sh = np.ones((v, n, 3))
+    sh[..., :2] = src * ts[:, None, 0, 0, None] + ts[:, None, :2, 2]
+    d = dst * td[:, None, 0, 0, None] + td[:, None, :2, 2]
+    a = np.zeros((v, n, 2, 9))
+    a[:, :, 0, 0:3] = sh
+    a[:, :, 0, 6:9] = -d[..., :1] * sh
+    a[:, :, 1, 3:6] = sh
+    a[:, :, 1, 6:9] = -d[..., 1:] * sh
+    a2 = a.reshape(v, 2 * n, 9)
+    h = np.linalg.eigh(np.matmul(a2.transpose(0, 2, 1), a2))[1][:, :, 0].reshape(v, 3, 3)
+    out = np.linalg.solve(td, h @ ts)
+    result = []
+    for o in out:
+        result.append(o / o[2, 2] if abs(o[2, 2]) > 1e-12 * np.abs(o).max() else o)
+    return result
+
+
+def _normalizing_batch(points: Array) -> Array:
+    """:func:`normalizing` of each (N, 2) set of a (V, N, 2) stack: (V, 3, 3)."""
+    c = points.mean(axis=1)
+    d = np.sqrt(np.square(points - c[:, None]).sum(axis=2)).mean(axis=1)
+    s = np.where(d > 0, np.sqrt(2.0) / np.where(d > 0, d, 1.0), 1.0)
+    t = np.zeros((len(points), 3, 3))
+    t[:, 0, 0] = t[:, 1, 1] = s
+    t[:, 0, 2], t[:, 1, 2] = -s * c[:, 0], -s * c[:, 1]
+    t[:, 2, 2] = 1.0
+    return t
+
+
 def _v(h: Array, i: int, j: int) -> Array:
     """Zhang's v_ij (eq. 8): h_iᵀ B h_j = v_ijᵀ b, b = (B11, B12, B22, B13, B23, B33)."""
     a, b = h[:, i], h[:, j]

@@ -194,7 +194,7 @@ def _zhang_start(
 ) -> tuple[Array, list[Array], list[str], tuple[str, ...]]:
     """K from Zhang's closed form, the homographies, the warnings it raises and what it
     had to assume, as the parameters LM must keep fixed (too few views to determine them)."""
-    hs = [_zhang.homography(o[:, :2], i) for o, i in zip(objs, imgs, strict=True)]
+    hs = _zhang.homographies([o[:, :2] for o in objs], imgs)
     start = _zhang.intrinsics(hs, size, skew)
     if start is None:
         raise ValueError(
@@ -248,7 +248,7 @@ def _init_poses(
     """Every view's pose from the homography between the target and the undistorted,
     normalized image points of the starting camera."""
     fx, fy, s, cx, cy = k[0, 0], k[1, 1], k[0, 1], k[0, 2], k[1, 2]
-    rs, ts = [], []
+    srcs, dsts = [], []
     for v, (o, i) in enumerate(zip(objs, imgs, strict=True)):
         yd = (i[:, 1] - cy) / fy
         xd = np.column_stack([(i[:, 0] - cx - s * yd) / fx, yd])
@@ -259,10 +259,10 @@ def _init_poses(
                 f"view {v}: only {int(ok.sum())} of its points have an undistorted position "
                 "under the starting camera; a pose needs 4"
             )
-        r, t = _zhang.pose(np.eye(3), _zhang.homography(o[ok, :2], x[ok]))
-        rs.append(r)
-        ts.append(t)
-    return np.array(rs), np.array(ts)
+        srcs.append(o[ok, :2])
+        dsts.append(x[ok])
+    poses = [_zhang.pose(np.eye(3), h) for h in _zhang.homographies(srcs, dsts)]
+    return np.array([r for r, _ in poses]), np.array([t for _, t in poses])
 
 
 class _Problem:
