@@ -31,7 +31,7 @@ def test_model_builds_from_a_parameter_vector():
     assert isinstance(b, ld.Brown) and b.k == (-0.266373, -0.038589, 0.238392)
     fov = ld.model("fov", [1.0, 0.5, 0.1])
     assert fov.param_names == ("k0", "omega", "k2")
-    assert fov.param_units == ("L^-0", "L^-1", "L^-2")
+    assert fov.param_units == ("L^-0", "rad", "L^-2")  # ω: the view angle at r = 1
 
 
 @pytest.mark.parametrize(
