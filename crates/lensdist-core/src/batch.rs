@@ -734,7 +734,6 @@ fn inverse_row_serial<M: Model, const B: usize>(
     out: &mut [f32],
 ) -> usize {
     let dp = lift::<2>(m.params());
-    let n = out.len() / 2;
     let mut q = [[0.0; 2]; B];
     let mut x = [[0.0; 2]; B];
     let mut info = BlockInfo::<B>::default();
@@ -753,7 +752,6 @@ fn inverse_row_serial<M: Model, const B: usize>(
             invalid += (p[0].is_nan() | p[1].is_nan()) as usize;
         }
     }
-    debug_assert_eq!(n, out.len() / 2);
     invalid
 }
 
