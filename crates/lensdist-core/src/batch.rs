@@ -1,8 +1,8 @@
 //! Batch kernels over flat `[x0, y0, x1, y1, …]` buffers, split across a rayon pool.
 
-use crate::invert::{invert_block, BlockInfo, InverseOptions, PointInfo};
+use crate::invert::{invert_lanes, BlockInfo, InverseOptions, PointInfo};
 use crate::model::{lift, param_jacobian_into, param_passes, Model, BLOCK, WIDE_BLOCK};
-use crate::scalar::Lanes;
+use crate::scalar::{Dual, Lanes};
 use rayon::prelude::*;
 use std::sync::{Arc, Mutex, OnceLock};
 
@@ -397,6 +397,12 @@ pub enum InfoOut<'a> {
 }
 
 impl<'a> InfoOut<'a> {
+    /// Whether it keeps any verdicts.
+    #[inline(always)]
+    fn wanted(&self) -> bool {
+        !matches!(self, InfoOut::Skip)
+    }
+
     /// The points it holds verdicts for (`None`: it keeps none, any number fits).
     fn len(&self) -> Option<usize> {
         match self {
@@ -650,6 +656,25 @@ pub fn inverse_at_width<M: Model>(
     }
 }
 
+/// One block of [`inverse_in`] between the coordinate changes of `frame`, in lane
+/// arithmetic: the same products and sums as `Affine::apply`, so the same bits as a point
+/// taken alone. (A function, not a closure: a closure does not inherit the caller's
+/// `target_feature`s and was compiled for the baseline, 2× slower.)
+#[inline(always)]
+fn inverse_block_in<M: Model, const B: usize>(
+    m: &M,
+    dp: &[Dual<2>],
+    sx: Lanes<B>,
+    sy: Lanes<B>,
+    opts: &InverseOptions,
+    frame: &Frame,
+    info: Option<&mut BlockInfo<B>>,
+) -> (Lanes<B>, Lanes<B>) {
+    let (qx, qy) = affine_lanes(&frame.pre, sx, sy);
+    let (x, y) = invert_lanes(m, dp, qx, qy, opts, info);
+    affine_lanes(&frame.post, x, y)
+}
+
 /// One thread's share of [`inverse_in`]: blocks of `B` points, then the remainder.
 #[inline(always)]
 fn inverse_serial<M: Model, const B: usize>(
@@ -664,18 +689,14 @@ fn inverse_serial<M: Model, const B: usize>(
     let blocks = src.len() / (2 * B);
     let (src_b, src_r) = src.split_at(blocks * 2 * B);
     let (dst_b, dst_r) = dst.split_at_mut(blocks * 2 * B);
-    let mut q = [[0.0; 2]; B];
-    let mut x = [[0.0; 2]; B];
     let mut info = BlockInfo::<B>::default();
     for (k, (s, d)) in src_b.chunks_exact(2 * B).zip(dst_b.chunks_exact_mut(2 * B)).enumerate() {
+        let sx = Lanes(std::array::from_fn(|l| s[2 * l]));
+        let sy = Lanes(std::array::from_fn(|l| s[2 * l + 1]));
+        let (ox, oy) = inverse_block_in(m, &dp, sx, sy, opts, frame, inf.wanted().then_some(&mut info));
         for l in 0..B {
-            q[l] = frame.pre.apply([s[2 * l], s[2 * l + 1]]);
-        }
-        invert_block(m, &dp, &q, opts, &mut x, &mut info);
-        for l in 0..B {
-            let o = frame.post.apply(x[l]);
-            d[2 * l] = o[0];
-            d[2 * l + 1] = o[1];
+            d[2 * l] = ox.0[l];
+            d[2 * l + 1] = oy.0[l];
         }
         inf.put(k * B, &info, B);
     }
@@ -683,15 +704,12 @@ fn inverse_serial<M: Model, const B: usize>(
     // point, so a point's result does not depend on where it stands in the batch.
     let rest = src_r.len() / 2;
     if rest > 0 {
-        for l in 0..B {
-            let i = l.min(rest - 1);
-            q[l] = frame.pre.apply([src_r[2 * i], src_r[2 * i + 1]]);
-        }
-        invert_block(m, &dp, &q, opts, &mut x, &mut info);
+        let sx = Lanes(std::array::from_fn(|l| src_r[2 * l.min(rest - 1)]));
+        let sy = Lanes(std::array::from_fn(|l| src_r[2 * l.min(rest - 1) + 1]));
+        let (ox, oy) = inverse_block_in(m, &dp, sx, sy, opts, frame, inf.wanted().then_some(&mut info));
         for l in 0..rest {
-            let o = frame.post.apply(x[l]);
-            dst_r[2 * l] = o[0];
-            dst_r[2 * l + 1] = o[1];
+            dst_r[2 * l] = ox.0[l];
+            dst_r[2 * l + 1] = oy.0[l];
         }
         inf.put(blocks * B, &info, rest);
     }
@@ -709,20 +727,26 @@ pub(crate) fn inverse_row_f32<M: Model>(m: &M, y: f64, opts: &InverseOptions, fr
         // SAFETY: as above.
         #[cfg(target_arch = "x86_64")]
         Simd::Avx2 => unsafe { inverse_row_avx2(m, y, opts, frame, out) },
-        _ => inverse_row_serial::<M, BLOCK>(m, y, opts, frame, out),
+        _ => inverse_row_serial::<M, BLOCK>(m, y, opts, frame, out, store_pairs),
     }
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f,avx512dq,avx512vl,avx2,fma")]
 unsafe fn inverse_row_avx512<M: Model>(m: &M, y: f64, opts: &InverseOptions, frame: &Frame, out: &mut [f32]) -> usize {
-    inverse_row_serial::<M, WIDE_BLOCK>(m, y, opts, frame, out)
+    inverse_row_serial::<M, WIDE_BLOCK>(m, y, opts, frame, out, |o, x, y| {
+        // SAFETY: the features are enabled for this function.
+        unsafe { store_pairs_avx2(o, x, y) }
+    })
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
 unsafe fn inverse_row_avx2<M: Model>(m: &M, y: f64, opts: &InverseOptions, frame: &Frame, out: &mut [f32]) -> usize {
-    inverse_row_serial::<M, BLOCK>(m, y, opts, frame, out)
+    inverse_row_serial::<M, BLOCK>(m, y, opts, frame, out, |o, x, y| {
+        // SAFETY: the features are enabled for this function.
+        unsafe { store_pairs_avx2(o, x, y) }
+    })
 }
 
 #[inline(always)]
@@ -732,24 +756,35 @@ fn inverse_row_serial<M: Model, const B: usize>(
     opts: &InverseOptions,
     frame: &Frame,
     out: &mut [f32],
+    store: impl Fn(&mut [f32], Lanes<DIRECT_LANES>, Lanes<DIRECT_LANES>) -> usize,
 ) -> usize {
+    const { assert!(B.is_multiple_of(DIRECT_LANES)) };
     let dp = lift::<2>(m.params());
-    let mut q = [[0.0; 2]; B];
-    let mut x = [[0.0; 2]; B];
-    let mut info = BlockInfo::<B>::default();
+    let yl = Lanes([y; B]);
+    let offsets = Lanes(std::array::from_fn(|l| l as f64));
+    let n = out.len() / 2;
     let mut invalid = 0;
-    for (b, o) in out.chunks_mut(2 * B).enumerate() {
-        let len = o.len() / 2;
-        // A short last block repeats its last pixel, as `inverse_serial` pads.
-        for l in 0..B {
-            q[l] = frame.pre.apply([(b * B + l.min(len - 1)) as f64, y]);
+    let mut blocks = out.chunks_exact_mut(2 * B);
+    for (b, o) in (&mut blocks).enumerate() {
+        // (Integers below 2⁵³: the sum is the exact pixel index.)
+        let xl = offsets + (b * B) as f64;
+        let (ox, oy) = inverse_block_in(m, &dp, xl, yl, opts, frame, None);
+        for (h, oh) in o.chunks_exact_mut(2 * DIRECT_LANES).enumerate() {
+            let half = |v: Lanes<B>| Lanes(std::array::from_fn(|l| v.0[h * DIRECT_LANES + l]));
+            invalid += store(oh, half(ox), half(oy));
         }
-        invert_block(m, &dp, &q, opts, &mut x, &mut info);
+    }
+    let o = blocks.into_remainder();
+    let len = o.len() / 2;
+    if len > 0 {
+        // A short last block repeats its last pixel, as `inverse_serial` pads.
+        let first = n - len;
+        let xl = Lanes(std::array::from_fn(|l| (first + l.min(len - 1)) as f64));
+        let (ox, oy) = inverse_block_in(m, &dp, xl, yl, opts, frame, None);
         for l in 0..len {
-            let p = frame.post.apply(x[l]);
-            o[2 * l] = p[0] as f32;
-            o[2 * l + 1] = p[1] as f32;
-            invalid += (p[0].is_nan() | p[1].is_nan()) as usize;
+            o[2 * l] = ox.0[l] as f32;
+            o[2 * l + 1] = oy.0[l] as f32;
+            invalid += (ox.0[l].is_nan() | oy.0[l].is_nan()) as usize;
         }
     }
     invalid

@@ -280,6 +280,28 @@ const BLOCK_STEPS: u32 = 3;
 /// for another Jacobian.
 const CHEAP_CHECK_FROM: u32 = 2;
 
+/// A set of lanes of a block, bit `l` for lane `l` (blocks have at most 32 lanes). The
+/// block's bookkeeping is done on masks: arrays of `bool` were scanned lane by lane and
+/// cost a fifth of the block (perf, 24 MP inverse map).
+type Mask = u32;
+
+/// Every lane of a block of `B`.
+#[inline(always)]
+const fn all_lanes<const B: usize>() -> Mask {
+    assert!(B <= 32);
+    if B == 32 {
+        Mask::MAX
+    } else {
+        (1 << B) - 1
+    }
+}
+
+/// The lanes where `f` holds.
+#[inline(always)]
+fn mask<const B: usize>(f: impl Fn(usize) -> bool) -> Mask {
+    (0..B).fold(0, |m, l| m | ((f(l) as Mask) << l))
+}
+
 /// Inverts `B` points with branch-free Newton steps evaluated in lockstep (SIMD where
 /// the model provides `map_with_jacobian_lanes`), then hands every lane that did not meet
 /// [`invert_point`]'s tolerance and domain tests to `invert_point` — so each result and
@@ -288,28 +310,28 @@ const CHEAP_CHECK_FROM: u32 = 2;
 /// Every decision is taken per lane: a lane stops at the first check it passes and keeps
 /// that iterate, whatever its neighbours do, so a point gets the same bits in any block
 /// (and the batch pads its remainder into a block rather than taking another path).
+///
+/// `info` receives the verdicts; without it (an image map) no residual is computed.
 #[inline(always)]
-pub fn invert_block<M: Model, const B: usize>(
+pub fn invert_lanes<M: Model, const B: usize>(
     m: &M,
     dp: &[Dual<2>],
-    q: &[[f64; 2]; B],
+    qx: Lanes<B>,
+    qy: Lanes<B>,
     opts: &InverseOptions,
-    out: &mut [[f64; 2]; B],
-    info: &mut BlockInfo<B>,
-) {
+    mut info: Option<&mut BlockInfo<B>>,
+) -> (Lanes<B>, Lanes<B>) {
+    let mut out = [Lanes([f64::NAN; B]); 2];
     if m.has_closed_form_inverse() {
         for l in 0..B {
-            let (xl, il) = invert_point(m, dp, q[l], opts);
-            out[l] = xl;
-            info.set(l, il);
+            let (xl, il) = invert_point(m, dp, [qx.0[l], qy.0[l]], opts);
+            out[0].0[l] = xl[0];
+            out[1].0[l] = xl[1];
+            if let Some(info) = info.as_deref_mut() {
+                info.set(l, il);
+            }
         }
-        return;
-    }
-    let mut qx = Lanes([0.0; B]);
-    let mut qy = Lanes([0.0; B]);
-    for l in 0..B {
-        qx.0[l] = q[l][0];
-        qy.0[l] = q[l][1];
+        return (out[0], out[1]);
     }
     let q2 = qx * qx + qy * qy;
     // (|q| + |x|)² ≥ |q|² + |x|²: a slightly stricter test than `invert_point`'s, with no sqrt.
@@ -317,28 +339,31 @@ pub fn invert_block<M: Model, const B: usize>(
     let (mut x, mut y) = m.inverse_start_lanes(qx, qy);
     // Lanes already answered: a lane that passes a check while others do not is written out
     // at once (rare: in most blocks every lane passes the same check).
-    let mut done = [false; B];
+    let mut done: Mask = 0;
     let mut steps = 0;
+    let block = Block {
+        m,
+        dp,
+        q: [qx, qy],
+        q2,
+        opts,
+    };
     loop {
         let n = m.newton_lanes(dp, x, y, qx, qy);
         if steps > 0 {
             // (|f − q|² = err2 / weight, compared without the division.)
             let t = tol2(x, y);
-            let pass: [bool; B] = std::array::from_fn(|l| n.err2.0[l] <= t.0[l] * n.weight.0[l]);
+            let pass = mask::<B>(|l| n.err2.0[l] <= t.0[l] * n.weight.0[l]);
             let (px, py) = (x + n.dx, y + n.dy);
-            if accept(
-                m,
-                dp,
-                q,
-                opts,
-                &pass,
+            if block.accept(
+                pass,
                 &mut done,
                 [px, py, n.err2, n.weight, n.det],
                 steps,
-                out,
-                info,
+                &mut out,
+                info.as_deref_mut(),
             ) {
-                return;
+                return (out[0], out[1]);
             }
         }
         if steps == BLOCK_STEPS {
@@ -355,84 +380,95 @@ pub fn invert_block<M: Model, const B: usize>(
             // previous iterate, one round-off-sized step away.
             let (err2, weight) = m.residual_lanes(dp, x, y, qx, qy);
             let t = tol2(x, y);
-            let pass: [bool; B] = std::array::from_fn(|l| err2.0[l] <= t.0[l] * weight.0[l]);
-            if accept(
-                m,
-                dp,
-                q,
-                opts,
-                &pass,
+            let pass = mask::<B>(|l| err2.0[l] <= t.0[l] * weight.0[l]);
+            if block.accept(
+                pass,
                 &mut done,
                 [x, y, err2, weight, n.det],
                 steps,
-                out,
-                info,
+                &mut out,
+                info.as_deref_mut(),
             ) {
-                return;
+                return (out[0], out[1]);
             }
         }
     }
     // Out of steps: the lanes that never passed take the careful path.
-    for l in 0..B {
-        if !done[l] {
-            let (xp, ip) = invert_point(m, dp, q[l], opts);
-            out[l] = xp;
-            info.set(l, ip);
-        }
-    }
+    block.careful(!done & all_lanes::<B>(), &mut out, info);
+    (out[0], out[1])
 }
 
-/// Writes out the lanes that pass (`pass`) at this check for the first time — the iterate
-/// `at = [x, y, err2, weight, det]` with |f − q|² = err2 / weight — where it lies inside the
-/// domain with det J > 0, and hands those that do not to [`invert_point`]. True when every
-/// lane of the block has now been answered.
-#[inline(always)]
-#[allow(clippy::too_many_arguments)]
-fn accept<M: Model, const B: usize>(
-    m: &M,
-    dp: &[Dual<2>],
-    q: &[[f64; 2]; B],
-    opts: &InverseOptions,
-    pass: &[bool; B],
-    done: &mut [bool; B],
-    at: [Lanes<B>; 5],
-    steps: u32,
-    out: &mut [[f64; 2]; B],
-    info: &mut BlockInfo<B>,
-) -> bool {
-    let all = (0..B).fold(true, |a, l| a & (pass[l] | done[l]));
-    if !all && !(0..B).any(|l| pass[l] & !done[l]) {
-        return false;
-    }
-    let [x, y, err2, weight, det] = at;
-    let r2max = opts.domain_radius * opts.domain_radius;
-    // Whole lanes at a time: the division and root vectorize, where one lane at a time
-    // they are a tenth of the block's cost.
-    let residual = (err2 / weight).sqrt();
-    let r2 = x * x + y * y;
-    for l in 0..B {
-        if done[l] || !pass[l] {
-            continue;
+/// What every check of a block refers to.
+struct Block<'a, M: Model, const B: usize> {
+    m: &'a M,
+    dp: &'a [Dual<2>],
+    q: [Lanes<B>; 2],
+    q2: Lanes<B>,
+    opts: &'a InverseOptions,
+}
+
+impl<M: Model, const B: usize> Block<'_, M, B> {
+    /// Writes out the lanes that pass (`pass`) at this check for the first time — the
+    /// iterate `at = [x, y, err2, weight, det]` with |f − q|² = err2 / weight — where it
+    /// lies inside the domain with det J > 0, and hands those that do not to
+    /// [`invert_point`]. True when every lane of the block has now been answered.
+    #[inline(always)]
+    fn accept(
+        &self,
+        pass: Mask,
+        done: &mut Mask,
+        at: [Lanes<B>; 5],
+        steps: u32,
+        out: &mut [Lanes<B>; 2],
+        mut info: Option<&mut BlockInfo<B>>,
+    ) -> bool {
+        let new = pass & !*done;
+        if new == 0 {
+            return false;
         }
-        done[l] = true;
+        let [x, y, err2, weight, det] = at;
+        let r2max = self.opts.domain_radius * self.opts.domain_radius;
+        let r2 = x * x + y * y;
         // NaN anywhere fails these comparisons and takes the careful path, as do far
         // preimages, whose tolerance needs the Jacobian (see FAR_RATIO).
-        let q2 = q[l][0] * q[l][0] + q[l][1] * q[l][1];
-        if r2.0[l] < r2max && det.0[l] > 0.0 && r2.0[l] <= FAR_RATIO * FAR_RATIO * q2 {
-            out[l] = [x.0[l], y.0[l]];
-            info.set(
-                l,
-                PointInfo {
-                    status: Status::Converged,
-                    iterations: steps,
-                    residual: residual.0[l],
-                },
-            );
-        } else {
-            let (xp, ip) = invert_point(m, dp, q[l], opts);
-            out[l] = xp;
-            info.set(l, ip);
+        let far2 = self.q2 * (FAR_RATIO * FAR_RATIO);
+        let ok = mask::<B>(|l| r2.0[l] < r2max && det.0[l] > 0.0 && r2.0[l] <= far2.0[l]);
+        let good = new & ok;
+        if good != 0 {
+            // Whole lanes at a time: the division and root vectorize, where one lane at a
+            // time they are a tenth of the block's cost.
+            for l in 0..B {
+                let g = good >> l & 1 != 0;
+                out[0].0[l] = if g { x.0[l] } else { out[0].0[l] };
+                out[1].0[l] = if g { y.0[l] } else { out[1].0[l] };
+            }
+            if let Some(info) = info.as_deref_mut() {
+                let residual = (err2 / weight).sqrt();
+                for l in 0..B {
+                    let g = good >> l & 1 != 0;
+                    info.residual[l] = if g { residual.0[l] } else { info.residual[l] };
+                    info.iterations[l] = if g { steps } else { info.iterations[l] };
+                    info.status[l] = if g { Status::Converged } else { info.status[l] };
+                }
+            }
+        }
+        self.careful(new & !ok, out, info);
+        *done |= new;
+        *done == all_lanes::<B>()
+    }
+
+    /// Answers the lanes of `lanes` by [`invert_point`].
+    #[inline(always)]
+    fn careful(&self, mut lanes: Mask, out: &mut [Lanes<B>; 2], mut info: Option<&mut BlockInfo<B>>) {
+        while lanes != 0 {
+            let l = lanes.trailing_zeros() as usize;
+            lanes &= lanes - 1;
+            let (xp, ip) = invert_point(self.m, self.dp, [self.q[0].0[l], self.q[1].0[l]], self.opts);
+            out[0].0[l] = xp[0];
+            out[1].0[l] = xp[1];
+            if let Some(info) = info.as_deref_mut() {
+                info.set(l, ip);
+            }
         }
     }
-    all
 }

@@ -4,7 +4,7 @@
 use crate::scalar::{Dual, Lanes, Real};
 
 /// Points handled together by the block kernels where the CPU offers nothing wider than
-/// AVX2 (see [`crate::invert::invert_block`]; `batch` picks [`WIDE_BLOCK`] with AVX-512).
+/// AVX2 (see [`crate::invert::invert_lanes`]; `batch` picks [`WIDE_BLOCK`] with AVX-512).
 pub const BLOCK: usize = 8;
 /// Points per block under AVX-512, whose 32 vector registers hold 16 lanes.
 pub const WIDE_BLOCK: usize = 16;
