@@ -217,14 +217,14 @@ pub(crate) fn direct_row_f32<M: Model>(m: &M, y: f64, frame: &Frame, out: &mut [
         // SAFETY: as above.
         #[cfg(target_arch = "x86_64")]
         Simd::Avx2 => unsafe { direct_row_avx2(m, y, frame, out) },
-        _ => direct_row_serial(m, y, frame, out, store_pairs),
+        _ => direct_row_serial::<M, DIRECT_LANES>(m, y, frame, out, store_pairs),
     }
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f,avx512dq,avx512vl,avx2,fma")]
 unsafe fn direct_row_avx512<M: Model>(m: &M, y: f64, frame: &Frame, out: &mut [f32]) -> usize {
-    direct_row_serial(m, y, frame, out, |o, x, y| {
+    direct_row_serial::<M, { 2 * DIRECT_LANES }>(m, y, frame, out, |o, x, y| {
         // SAFETY: the features are enabled for this function.
         unsafe { store_pairs_avx2(o, x, y) }
     })
@@ -233,7 +233,7 @@ unsafe fn direct_row_avx512<M: Model>(m: &M, y: f64, frame: &Frame, out: &mut [f
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
 unsafe fn direct_row_avx2<M: Model>(m: &M, y: f64, frame: &Frame, out: &mut [f32]) -> usize {
-    direct_row_serial(m, y, frame, out, |o, x, y| {
+    direct_row_serial::<M, DIRECT_LANES>(m, y, frame, out, |o, x, y| {
         // SAFETY: the features are enabled for this function.
         unsafe { store_pairs_avx2(o, x, y) }
     })
@@ -278,14 +278,14 @@ fn store_pairs(o: &mut [f32], ox: Lanes<DIRECT_LANES>, oy: Lanes<DIRECT_LANES>) 
 }
 
 #[inline(always)]
-fn direct_row_serial<M: Model>(
+fn direct_row_serial<M: Model, const W: usize>(
     m: &M,
     y: f64,
     frame: &Frame,
     out: &mut [f32],
     store: impl Fn(&mut [f32], Lanes<DIRECT_LANES>, Lanes<DIRECT_LANES>) -> usize,
 ) -> usize {
-    const W: usize = DIRECT_LANES;
+    const { assert!(W.is_multiple_of(DIRECT_LANES)) };
     let end = m.domain_end();
     let end2 = end * end;
     let lp: Vec<Lanes<W>> = m.params().iter().map(|&v| Lanes([v; W])).collect();
@@ -296,7 +296,10 @@ fn direct_row_serial<M: Model>(
     let mut blocks = out.chunks_exact_mut(2 * W);
     for (b, o) in (&mut blocks).enumerate() {
         let (ox, oy) = direct_lanes(m, &lp, offsets + (b * W) as f64, yl, frame, end2);
-        invalid += store(o, ox, oy);
+        for (h, oh) in o.chunks_exact_mut(2 * DIRECT_LANES).enumerate() {
+            let half = |v: Lanes<W>| Lanes(std::array::from_fn(|l| v.0[h * DIRECT_LANES + l]));
+            invalid += store(oh, half(ox), half(oy));
+        }
     }
     let o = blocks.into_remainder();
     let len = o.len() / 2;
