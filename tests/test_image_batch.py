@@ -464,3 +464,26 @@ def test_cli_errors_exit_2_in_one_line(tmp_path, capsys):
         err = capsys.readouterr().err.strip().splitlines()
         assert rc == 2 and len(err) == 1 and match in err[0], err
         assert err[0].startswith("lensdist undistort-images: error: ")
+
+
+def test_progress_bar_shows_on_a_terminal_that_reports_no_size():
+    # A pseudo-terminal with no size (what `script` or `docker exec -t` give) says 0
+    # columns; the bar must still show its count, rate and ETA there.
+    import fcntl
+    import pty
+    import struct
+    import termios
+
+    master, slave = pty.openpty()
+    fcntl.ioctl(slave, termios.TIOCSWINSZ, struct.pack("HHHH", 0, 0, 0, 0))
+    assert os.get_terminal_size(slave).columns == 0
+    with os.fdopen(slave, "w") as tty:
+        bar = batch._progress(3, True, "undistort", file=tty)
+        bar.update(1)
+        bar.close()
+    shown = os.read(master, 65536).decode()
+    os.close(master)
+    assert "1/3" in shown and "img/s" in shown
+    assert max(len(line) for line in shown.replace("\r", "\n").splitlines()) <= (
+        batch.FALLBACK_COLUMNS
+    )

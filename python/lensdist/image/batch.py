@@ -455,16 +455,28 @@ def _run_local(
             raise
 
 
-def _progress(total: int, enabled: bool, desc: str) -> Any:
+#: Bar width on a terminal that reports no size: a pseudo-terminal opened without one
+#: (`script`, `docker exec -t`, some CI runners) says 0 columns, and tqdm then drew a bar
+#: of width 0 — nothing at all.
+FALLBACK_COLUMNS = 80
+
+
+def _progress(total: int, enabled: bool, desc: str, file: Any = None) -> Any:
     from tqdm import tqdm
 
+    file = sys.stderr if file is None else file
+    try:
+        sized = os.get_terminal_size(file.fileno()).columns > 0
+    except (AttributeError, OSError, ValueError):
+        sized = False
     return tqdm(
         total=total,
         unit="img",
         desc=desc,
-        file=sys.stderr,
+        file=file,
         disable=not enabled,
-        dynamic_ncols=True,
+        dynamic_ncols=sized,
+        ncols=None if sized else FALLBACK_COLUMNS,
         smoothing=0.1,
     )
 
