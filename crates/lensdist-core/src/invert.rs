@@ -296,7 +296,9 @@ const fn all_lanes<const B: usize>() -> Mask {
     }
 }
 
-/// The lanes where `f` holds.
+/// The lanes where `f` holds. Kept as this fold on purpose: a plain loop, or `&` in place
+/// of the callers' `&&`, changed how LLVM vectorized the whole block and made it 1.3–2×
+/// slower (alternating binaries, 24 MP inverse map).
 #[inline(always)]
 fn mask<const B: usize>(f: impl Fn(usize) -> bool) -> Mask {
     (0..B).fold(0, |m, l| m | ((f(l) as Mask) << l))
