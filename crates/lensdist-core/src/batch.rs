@@ -762,6 +762,9 @@ fn inverse_row_serial<M: Model, const B: usize>(
     store: impl Fn(&mut [f32], Lanes<DIRECT_LANES>, Lanes<DIRECT_LANES>) -> usize,
 ) -> usize {
     const { assert!(B.is_multiple_of(DIRECT_LANES)) };
+    // The row walk repeats `direct_row_serial`'s rather than sharing a walker that takes
+    // the block as a closure: a closure does not inherit the caller's `target_feature`s,
+    // and the Newton block compiled that way ran 2× slower (see `inverse_block_in`).
     let dp = lift::<2>(m.params());
     let yl = Lanes([y; B]);
     let offsets = Lanes(std::array::from_fn(|l| l as f64));
