@@ -481,7 +481,17 @@ def test_progress_bar_shows_on_a_terminal_that_reports_no_size():
         bar = batch._progress(3, True, "undistort", file=tty)
         bar.update(1)
         bar.close()
-    shown = os.read(master, 65536).decode()
+    # A pseudo-terminal hands its output over in pieces: read until it has no more.
+    chunks = []
+    while True:
+        try:
+            chunk = os.read(master, 65536)
+        except OSError:  # EIO: the other end is closed and drained (Linux)
+            break
+        if not chunk:
+            break
+        chunks.append(chunk)
+    shown = b"".join(chunks).decode()
     os.close(master)
     assert "1/3" in shown and "img/s" in shown
     assert max(len(line) for line in shown.replace("\r", "\n").splitlines()) <= (

@@ -1,10 +1,13 @@
 //! Resampling: each kernel reproduces what it must (samples at whole positions, linear
 //! ramps for bilinear, quadratics for Keys' cubic), the border rules read the samples they
-//! name, strides and threads change nothing, and the fused path equals map + remap bit for
-//! bit on every registered model.
+//! name, strides and threads change nothing, the vector blocks equal the scalar code bit
+//! for bit on every sample type and channel count, and the fused path equals map + remap
+//! bit for bit on every registered model.
 
 use lensdist_core::batch::{Affine, Frame};
-use lensdist_core::{remap, Border, Buffers, Image, Interpolation, InverseOptions, MapKind, Resample, REGISTRY};
+use lensdist_core::{
+    remap, Border, Buffers, Image, Interpolation, InverseOptions, MapKind, Resample, Sample, REGISTRY,
+};
 
 /// f32 arithmetic on values up to ~1e3 with up to 36 taps.
 const F32_TOL: f32 = 2e-3;
@@ -201,6 +204,103 @@ fn strides_and_threads_change_nothing() {
             );
         }
     }
+}
+
+/// A map of `blocks` runs of eight positions (the vector kernel's block) on a `w` × `h`
+/// source, cycling through what a block can hold: all taps inside, all outside (each
+/// side), inside and outside mixed lane by lane, NaN and ±∞ among inside lanes, the last
+/// rows and columns, and positions anywhere; then three more (a partial block).
+fn block_map(w: usize, h: usize, blocks: usize) -> Vec<f32> {
+    let (wf, hf) = (w as f32, h as f32);
+    let mut seed = 0x2545_f491_u32;
+    let mut unit = move || {
+        seed ^= seed << 13;
+        seed ^= seed >> 17;
+        seed ^= seed << 5;
+        seed as f32 / u32::MAX as f32
+    };
+    let mut map = Vec::new();
+    for b in 0..blocks {
+        for lane in 0..8 {
+            let (ux, uy) = (unit(), unit());
+            let inside = (3.0 + ux * (wf - 7.0), 3.0 + uy * (hf - 7.0));
+            let anywhere = (-9.0 + ux * (wf + 18.0), -9.0 + uy * (hf + 18.0));
+            let outside = match (b + lane) % 4 {
+                0 => (-4.0 - 5.0 * ux, inside.1),
+                1 => (wf + 3.0 + 5.0 * ux, inside.1),
+                2 => (inside.0, -4.0 - 5.0 * uy),
+                _ => (inside.0, hf + 3.0 + 5.0 * uy),
+            };
+            let p = match b % 8 {
+                0 => inside,
+                1 => outside,
+                2 if lane % 3 == 0 => outside,
+                3 if lane == 5 => (f32::NAN, inside.1),
+                3 if lane == 2 => (inside.0, f32::INFINITY),
+                3 if lane == 6 => (f32::NEG_INFINITY, f32::NAN),
+                4 => (wf - 1.0 - 3.0 * ux, hf - 1.0 - 3.0 * uy),
+                5 => (3.0 * ux - 1.0, 3.0 * uy - 1.0),
+                6 => anywhere,
+                _ => inside,
+            };
+            map.extend([p.0, p.1]);
+        }
+    }
+    for _ in 0..3 {
+        map.extend([unit() * wf, unit() * hf]);
+    }
+    map
+}
+
+/// The vector blocks (taken for contiguous interleaved images) against the scalar code
+/// (taken for the same image with a padded pixel stride): the same bits and NaN counts.
+fn vector_equals_scalar<T: Sample + PartialEq + std::fmt::Debug>(value: impl Fn(usize) -> T, fill: f32) {
+    let (w, h) = (23, 17);
+    let map = block_map(w, h, 64);
+    let n = map.len() / 2;
+    for c in 1..=4 {
+        let data: Vec<T> = (0..w * h * c).map(&value).collect();
+        let contiguous = Image::new(&data, w, h, c);
+        let mut padded = Vec::with_capacity(w * h * (c + 1));
+        for px in data.chunks(c) {
+            padded.extend_from_slice(px);
+            padded.push(value(0));
+        }
+        // SAFETY: every index of a w × h image of c + 1 samples per pixel is in range.
+        let strided =
+            unsafe { Image::from_raw(padded.as_ptr(), w, h, c, [(w * (c + 1)) as isize, (c + 1) as isize, 1]) };
+        for k in KINDS {
+            for b in [Border::Constant, Border::Replicate, Border::Reflect] {
+                let hw = Resample {
+                    interpolation: k,
+                    border: b,
+                    fill,
+                };
+                let mut one = vec![value(0); n * c];
+                let mut two = one.clone();
+                let n1 = remap(&contiguous, &map, n, 1, &mut one, &hw, 1);
+                let n2 = remap(&strided, &map, n, 1, &mut two, &hw, 1);
+                assert_eq!(n1, n2, "{k:?} {b:?} c={c}");
+                assert_eq!(n1, 64 / 8 * 3, "{k:?} {b:?} c={c}: NaN and ±∞ positions");
+                for (i, (a, s)) in one.iter().zip(&two).enumerate() {
+                    assert!(
+                        a.to_f32().to_bits() == s.to_f32().to_bits(),
+                        "{k:?} {b:?} c={c} pixel {}: {a:?} vs {s:?}",
+                        i / c
+                    );
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn vector_blocks_equal_the_scalar_code() {
+    // Samples over the whole range of each type (saturation on both sides), fills that
+    // round (u8, u16) or are kept as given (f32).
+    vector_equals_scalar(|i| (i * 97 % 256) as u8, 200.4);
+    vector_equals_scalar(|i| (i * 40503 % 65536) as u16, 1234.6);
+    vector_equals_scalar(|i| ((i * 37 % 101) as f32 - 50.0) * 0.37, -3.25);
 }
 
 #[test]
