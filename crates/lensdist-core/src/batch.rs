@@ -226,7 +226,7 @@ pub(crate) fn direct_row_f32<M: Model>(m: &M, y: f64, frame: &Frame, out: &mut [
 unsafe fn direct_row_avx512<M: Model>(m: &M, y: f64, frame: &Frame, out: &mut [f32]) -> usize {
     direct_row_serial::<M, { 2 * DIRECT_LANES }>(m, y, frame, out, |o, x, y| {
         // SAFETY: the features are enabled for this function.
-        unsafe { store_pairs_avx2(o, x, y) }
+        unsafe { store_pairs_avx512(o, x, y) }
     })
 }
 
@@ -266,6 +266,33 @@ unsafe fn store_pairs_avx2(o: &mut [f32], x: Lanes<DIRECT_LANES>, y: Lanes<DIREC
     }
 }
 
+/// [`store_pairs_avx2`] for sixteen lanes with AVX-512: the same rounding, the pairs
+/// interleaved by one permutation per eight.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx512dq,avx512vl,avx2,fma")]
+#[inline]
+unsafe fn store_pairs_avx512(o: &mut [f32], x: Lanes<{ 2 * DIRECT_LANES }>, y: Lanes<{ 2 * DIRECT_LANES }>) -> usize {
+    use std::arch::x86_64::*;
+    debug_assert_eq!(o.len(), 4 * DIRECT_LANES);
+    let (p, q, d) = (x.0.as_ptr(), y.0.as_ptr(), o.as_mut_ptr());
+    // x0 y0 x1 y1 … from (x0 … x7 | y0 … y7).
+    let pairs = _mm512_setr_epi32(0, 8, 1, 9, 2, 10, 3, 11, 4, 12, 5, 13, 6, 14, 7, 15);
+    let mut nan = 0;
+    // SAFETY: the lanes hold 16 values each and `o` 32 (checked by the callers' chunking).
+    unsafe {
+        for h in 0..2 {
+            let xd = _mm512_loadu_pd(p.add(8 * h));
+            let xy = _mm512_insertf32x8::<1>(
+                _mm512_castps256_ps512(_mm512_cvtpd_ps(xd)),
+                _mm512_cvtpd_ps(_mm512_loadu_pd(q.add(8 * h))),
+            );
+            _mm512_storeu_ps(d.add(16 * h), _mm512_permutexvar_ps(pairs, xy));
+            nan += _mm512_cmp_pd_mask::<_CMP_UNORD_Q>(xd, xd).count_ones() as usize;
+        }
+    }
+    nan
+}
+
 /// [`store_pairs_avx2`] in portable code.
 #[inline(always)]
 fn store_pairs(o: &mut [f32], ox: Lanes<DIRECT_LANES>, oy: Lanes<DIRECT_LANES>) -> usize {
@@ -283,7 +310,7 @@ fn direct_row_serial<M: Model, const W: usize>(
     y: f64,
     frame: &Frame,
     out: &mut [f32],
-    store: impl Fn(&mut [f32], Lanes<DIRECT_LANES>, Lanes<DIRECT_LANES>) -> usize,
+    store: impl Fn(&mut [f32], Lanes<W>, Lanes<W>) -> usize,
 ) -> usize {
     const { assert!(W.is_multiple_of(DIRECT_LANES)) };
     let end = m.domain_end();
@@ -296,10 +323,7 @@ fn direct_row_serial<M: Model, const W: usize>(
     let mut blocks = out.chunks_exact_mut(2 * W);
     for (b, o) in (&mut blocks).enumerate() {
         let (ox, oy) = direct_lanes(m, &lp, offsets + (b * W) as f64, yl, frame, end2);
-        for (h, oh) in o.chunks_exact_mut(2 * DIRECT_LANES).enumerate() {
-            let half = |v: Lanes<W>| Lanes(std::array::from_fn(|l| v.0[h * DIRECT_LANES + l]));
-            invalid += store(oh, half(ox), half(oy));
-        }
+        invalid += store(o, ox, oy);
     }
     let o = blocks.into_remainder();
     let len = o.len() / 2;
