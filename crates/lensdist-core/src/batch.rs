@@ -312,7 +312,6 @@ fn direct_row_serial<M: Model, const W: usize>(
     out: &mut [f32],
     store: impl Fn(&mut [f32], Lanes<W>, Lanes<W>) -> usize,
 ) -> usize {
-    const { assert!(W.is_multiple_of(DIRECT_LANES)) };
     let end = m.domain_end();
     let end2 = end * end;
     let lp: Vec<Lanes<W>> = m.params().iter().map(|&v| Lanes([v; W])).collect();
@@ -763,7 +762,7 @@ pub(crate) fn inverse_row_f32<M: Model>(m: &M, y: f64, opts: &InverseOptions, fr
 unsafe fn inverse_row_avx512<M: Model>(m: &M, y: f64, opts: &InverseOptions, frame: &Frame, out: &mut [f32]) -> usize {
     inverse_row_serial::<M, WIDE_BLOCK>(m, y, opts, frame, out, |o, x, y| {
         // SAFETY: the features are enabled for this function.
-        unsafe { store_pairs_avx2(o, x, y) }
+        unsafe { store_pairs_avx512(o, x, y) }
     })
 }
 
@@ -783,9 +782,8 @@ fn inverse_row_serial<M: Model, const B: usize>(
     opts: &InverseOptions,
     frame: &Frame,
     out: &mut [f32],
-    store: impl Fn(&mut [f32], Lanes<DIRECT_LANES>, Lanes<DIRECT_LANES>) -> usize,
+    store: impl Fn(&mut [f32], Lanes<B>, Lanes<B>) -> usize,
 ) -> usize {
-    const { assert!(B.is_multiple_of(DIRECT_LANES)) };
     // The row walk repeats `direct_row_serial`'s rather than sharing a walker that takes
     // the block as a closure: a closure does not inherit the caller's `target_feature`s,
     // and the Newton block compiled that way ran 2× slower (see `inverse_block_in`).
@@ -799,10 +797,7 @@ fn inverse_row_serial<M: Model, const B: usize>(
         // (Integers below 2⁵³: the sum is the exact pixel index.)
         let xl = offsets + (b * B) as f64;
         let (ox, oy) = inverse_block_in(m, &dp, xl, yl, opts, frame, None);
-        for (h, oh) in o.chunks_exact_mut(2 * DIRECT_LANES).enumerate() {
-            let half = |v: Lanes<B>| Lanes(std::array::from_fn(|l| v.0[h * DIRECT_LANES + l]));
-            invalid += store(oh, half(ox), half(oy));
-        }
+        invalid += store(o, ox, oy);
     }
     let o = blocks.into_remainder();
     let len = o.len() / 2;

@@ -437,14 +437,14 @@ impl<M: Model, const B: usize> Block<'_, M, B> {
         let ok = mask::<B>(|l| r2.0[l] < r2max && det.0[l] > 0.0 && r2.0[l] <= far2.0[l]);
         let good = new & ok;
         if good != 0 {
-            // Whole lanes at a time: the division and root vectorize, where one lane at a
-            // time they are a tenth of the block's cost.
             for l in 0..B {
                 let g = good >> l & 1 != 0;
                 out[0].0[l] = if g { x.0[l] } else { out[0].0[l] };
                 out[1].0[l] = if g { y.0[l] } else { out[1].0[l] };
             }
             if let Some(info) = info.as_deref_mut() {
+                // Whole lanes at a time: the division and root vectorize, where one lane
+                // at a time they are a tenth of the block's cost.
                 let residual = (err2 / weight).sqrt();
                 for l in 0..B {
                     let g = good >> l & 1 != 0;
