@@ -301,14 +301,18 @@ def test_parallel_views_are_flagged(tilt):
         for w in cal.warnings
     )
     # And what follows from it is flagged too: LM wanders along the undetermined focal
-    # length (fx came out 7213 and 1402 px for a true 800).
-    assert not cal.converged or any("do not determine" in w for w in cal.warnings)
+    # length (fx came out 7213 and 1402–1759 px for a true 800), until it stops unconverged,
+    # in an undetermined direction, or at the distortion's fold (which it may not cross).
+    flagged = ("do not determine", "the fit ends at the edge of the model's domain")
+    assert not cal.converged or any(w.startswith(flagged) or flagged[0] in w for w in cal.warnings)
 
 
 def test_outlier_view_is_flagged():
     obj, imgs, _ = scene(ld.Brown(k=[-0.2, 0.05]), views=8, noise=0.1, seed=3)
     rng = np.random.default_rng(7)
-    imgs[5] = imgs[5] + rng.normal(scale=2.0, size=imgs[5].shape)  # a bad detection
+    # A bad detection: noise far above the others' (2 px is refused outright as not a
+    # smooth image of the target: tests/test_calibrate_inputs.py).
+    imgs[5] = imgs[5] + rng.normal(scale=1.0, size=imgs[5].shape)
     cal = ld.calibrate(obj, imgs, SIZE, layout={"k": 2})
     assert cal.outlier_views == (5,)
     assert any(w.startswith("views [5] have an RMS above 3×") for w in cal.warnings)

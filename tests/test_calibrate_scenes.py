@@ -56,3 +56,37 @@ def values(cal) -> np.ndarray:
     """The calibrated fx, fy, skew, cx, cy and the model's parameters, in param_names' order."""
     c = cal.camera
     return np.concatenate([[c.fx, c.fy, c.skew, c.cx, c.cy], c.model.params])
+
+
+#: The wide-angle scenes' frame: 640 × 640, as the issue's real wide-angle set.
+WIDE_SIZE = (640, 640)
+
+
+def wide_scene(model, k5, views=12, noise=0.0, seed=0, size=WIDE_SIZE, nx=9, ny=6, square=0.025):
+    """``wide_scene(model, k5)``: (target (N, 3), image points per view, poses) of an
+    nx × ny chessboard held close to a wide-angle camera, views spread over the whole frame
+    (the board's centre up to ~55° off the axis, tilted up to 50°), every point inside the
+    frame; Gaussian noise of ``noise`` px. Poses from ``seed``, noise from ``seed + 1000``."""
+    rng = np.random.default_rng(seed)
+    obj = target(nx, ny, square)
+    w, h = size
+    imgs, poses = [], []
+    while len(imgs) < views:
+        axis = rng.normal(size=3)
+        axis[2] *= 0.3
+        r = exp_so3(axis / np.linalg.norm(axis) * rng.uniform(0.15, 0.85))
+        z = rng.uniform(0.12, 0.3)
+        off = np.tan(rng.uniform(0.0, 0.95)) * z
+        phi = rng.uniform(0.0, 2 * np.pi)
+        t = np.array([off * np.cos(phi), off * np.sin(phi), z])
+        xc = obj @ r.T + t
+        if np.any(xc[:, 2] <= 0.02):
+            continue
+        uv = project(model, k5, r, t, obj)
+        inside = np.all(np.isfinite(uv)) and np.all(uv > MARGIN_PX)
+        if inside and np.all(uv < np.array([w, h]) - 1 - MARGIN_PX):
+            imgs.append(uv)
+            poses.append((r, t))
+    noise_rng = np.random.default_rng(seed + 1000)
+    imgs = [uv + noise_rng.normal(scale=noise, size=uv.shape) for uv in imgs] if noise else imgs
+    return obj, imgs, poses

@@ -115,11 +115,15 @@ def test_pinhole_camera_maps_pixels_to_themselves():
 
 def test_fidelity_finds_the_worst_pixel():
     cam = left_camera()
-    radial = fit_camera(cam, "brown", "distortion", "normalized", {"k": 1})
+    radial = fit_camera(cam, "brown", "distortion", "normalized", {"k": 1}, criterion="lsq")
     f = ld.fidelity(cam, radial)
     assert 1.0 < f.max_px < 100.0 and f.mean_px < f.p99_px <= f.max_px
-    # The worst pixel of a one-term fit to this barrel lens is a corner of the frame.
+    # The worst pixel of a one-term least-squares fit to this barrel lens is a corner of
+    # the frame; the minimax fit trades it against the edges (equioscillation), so its
+    # worst pixel may lie elsewhere, but never with a larger error.
     assert f.worst in [(-0.5, -0.5), (639.5, -0.5), (-0.5, 479.5), (639.5, 479.5)]
+    mm = ld.fidelity(cam, fit_camera(cam, "brown", "distortion", "normalized", {"k": 1}))
+    assert mm.max_px < f.max_px
 
 
 def test_represent_is_exact_within_the_family_and_fits_outside_it():

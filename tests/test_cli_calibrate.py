@@ -324,3 +324,63 @@ def test_a_refused_calibration_lists_the_detections_first(monkeypatch):
     rc, out, err = calibrate_cli([*map(str, LEFT[:3]), *ARGS])
     assert rc == 2 and err == "lensdist calibrate: error: calibrate: refused for the test\n"
     assert out.splitlines() == [f"{p}: 54 points" for p in LEFT[:3]]
+
+
+ZHANG_GIF = ROOT / "tests" / "data" / "zhang1998" / "image1.gif"
+
+
+def test_gif_and_bmp_images_in_a_folder_are_read(tmp_path):
+    for p in LEFT[:3]:
+        shutil.copy(p, tmp_path / p.name)
+    rgb, _ = ld.read_image(LEFT[3])
+    Image.fromarray(rgb).save(tmp_path / "left05.bmp")
+    shutil.copy(ZHANG_GIF, tmp_path / "zhang.gif")
+    rc, out, err = calibrate_cli([str(tmp_path), *ARGS])
+    assert rc == 0, err
+    assert f"{tmp_path / 'left05.bmp'}: 54 points, RMS" in out
+    assert f"{tmp_path / 'zhang.gif'}: no 9×6 chessboard found, skipped" in out
+    assert "from 4 of 5 images (216 points" in out
+
+
+def test_a_grid_of_squares_taken_for_a_chessboard_is_rejected_by_name(tmp_path):
+    """Zhang's squares, found as a 7 × 7 chessboard: rejected per image with the reason."""
+    args = ["--chessboard", "7x7", "--square", "1in", "--no-progress", "--min-views", "1"]
+    rc, out, err = calibrate_cli([str(ZHANG_GIF), *map(str, LEFT[:3]), *args])
+    assert out == ""
+    assert rc == 2 and err.count("\n") == 1
+    assert "only 0 of 4 images show the 7×7 chessboard (need 1; --min-views)" in err
+    assert f"rejected: {ZHANG_GIF} (its image points are not a smooth image of the target" in err
+
+
+def test_direction_flag_calibrates_a_correction_model():
+    rc, out, err = calibrate_cli(
+        [*map(str, LEFT), *ARGS, "--model", "fov", "--direction", "correction", "--json"]
+    )
+    assert rc == 0, err
+    doc = json.loads(out)
+    assert doc["direction"] == "correction" and doc["converged"]
+    assert doc["rms_px"] < 0.5  # the 5-coefficient Brown's is 0.409 px
+
+
+def test_a_shifted_detection_is_rejected_and_the_rest_calibrate(monkeypatch):
+    """One image's corners shifted by one against the board: that image is rejected with
+    the reason, in the text report and the JSON, and the others calibrate."""
+    detect = cli_calibrate.Target.detect
+
+    def shifted(self, path):
+        d = detect(self, path)
+        if path.endswith("left03.jpg"):
+            d = ld.Detection(True, np.roll(d.points, -1, axis=0), d.pattern, d.image_size, d.kind)
+        return d
+
+    monkeypatch.setattr(cli_calibrate.Target, "detect", shifted)
+    rc, out, err = calibrate_cli([*map(str, LEFT[:5]), *ARGS])
+    assert rc == 0, err
+    assert f"{LEFT[2]}: 9×6 chessboard found but rejected, skipped: its image points are " in out
+    assert "shifted by one against the target points" in out
+    assert "from 4 of 5 images" in out
+    rc, out, err = calibrate_cli([*map(str, LEFT[:5]), *ARGS, "--json"])
+    doc = json.loads(out)
+    row = doc["images"][2]
+    assert row["status"] == "rejected" and row["view"] is None
+    assert row["error"].startswith("its image points are shifted by one")

@@ -141,3 +141,56 @@ def test_errors_are_one_line(argv, message, capsys):
     assert main(argv) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and message in err and "Traceback" not in err
+
+
+def test_info_takes_a_colmap_model_folder(tmp_path, capsys):
+    # As undistort-images does: the folder's cameras.txt (else cameras.bin).
+    fixture = ROOT / "data" / "formats" / "colmap" / "vork_StatueOfLiberty_cameras.txt"
+    model = tmp_path / "sparse" / "0"
+    model.mkdir(parents=True)
+    (model / "cameras.txt").write_bytes(fixture.read_bytes())
+    assert main(["info", str(model), "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    cams = ld.read_all(fixture)
+    assert out["format"] == "colmap"
+    assert [c["name"] for c in out["cameras"]] == list(cams)
+    assert [c["fx"] for c in out["cameras"]] == [c.fx for c in cams.values()]
+    binary = tmp_path / "bin"
+    binary.mkdir()
+    ld.write(cams, binary / "cameras.bin")
+    assert main(["info", str(binary), "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["format"] == "colmap-bin"
+    # A folder that is no COLMAP model says so, in one line.
+    assert main(["info", str(tmp_path)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "no cameras.txt or cameras.bin" in err
+
+
+@pytest.mark.parametrize("command", ["info", "convert"])
+def test_messages_name_the_commands_flags(command, capsys):
+    # PhotoModeler's reader says how to give the image size in Python
+    # (read_report(path, image_size=(W, H))); the command line names its flag.
+    report = ROOT / "data" / "formats" / "photomodeler" / "glimpse_tests_CalibrationReport.txt"
+    argv = [command, str(report)] + (["--to", "colmap"] if command == "convert" else [])
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "give --image-size W H" in err and "image_size" not in err
+    with pytest.raises(ld.FormatError, match=r"image_size=\(W, H\)"):
+        ld.read(report)
+
+
+def test_cli_words_translate_only_the_commands_own_flags():
+    from lensdist.cli._common import cli_words
+
+    assert cli_words("undistort-images", "use overwrite=True or") == "use --overwrite or"
+    assert cli_words("info", "x (give format=)") == "x (give --format)"
+    assert cli_words("undistort-points", "x (give format=)") == "x (give --camera-format)"
+    assert cli_words("convert", "x (give format=)") == "x (give --from)"
+    assert "give init=" not in cli_words("calibrate", "add views, or give init=")
+    assert cli_words("calibrate", "add views, or give init=").endswith("(ld.calibrate, init=)")
+    # A keyword of another name, a command without the flag, or a message that already
+    # names both stay as they are.
+    assert cli_words("info", "camera_format='x'") == "camera_format='x'"
+    assert cli_words("study", "give format=") == "give format="
+    both = "name the format (format= in Python; --format or --from on the command line)"
+    assert cli_words("info", both) == both

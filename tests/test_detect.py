@@ -226,3 +226,45 @@ def test_without_opencv_the_error_says_how_to_install(monkeypatch):
         ld.detect_chessboard(np.zeros((48, 64), np.uint8))
     with pytest.raises(ImportError, match=r'pip install "lensdist\[opencv\]"'):
         ld.detect_circles(np.zeros((48, 64), np.uint8))
+
+
+# --- GIF and BMP ------------------------------------------------------------------------
+
+#: Zhang's own image1.gif (tests/data/SOURCES.md): his grid of squares, which OpenCV's
+#: chessboard detector takes for 7 × 7 inner corners.
+ZHANG_GIF = ROOT / "tests" / "data" / "zhang1998" / "image1.gif"
+
+
+def test_a_gif_is_read_as_pillow_decodes_it():
+    from PIL import Image
+
+    det = ld.detect_chessboard(ZHANG_GIF, (7, 7))
+    assert det.found and det.image_size == (640, 480) and det.source == str(ZHANG_GIF)
+    with Image.open(ZHANG_GIF) as im:
+        rgb = np.asarray(im.convert("RGB"))
+    assert ld.detect_chessboard(rgb, (7, 7)) == dataclasses.replace(det, source="")
+
+
+def test_a_bmp_gives_the_corners_of_its_pixels(tmp_path):
+    from PIL import Image
+
+    rgb, _ = ld.read_image(LEFT[0])
+    Image.fromarray(rgb).save(tmp_path / "left01.bmp")
+    det = ld.detect_chessboard(tmp_path / "left01.bmp")
+    assert det.found and np.array_equal(det.points, ld.detect_chessboard(rgb).points)
+
+
+def test_other_files_are_refused_by_name(tmp_path):
+    from PIL import Image
+
+    frames = [Image.new("L", (64, 48), v) for v in (0, 255)]
+    frames[0].save(tmp_path / "anim.gif", save_all=True, append_images=frames[1:])
+    (tmp_path / "cut.gif").write_bytes(ZHANG_GIF.read_bytes()[:40])
+    (tmp_path / "notes.txt").write_text("not an image")
+    for name, match in (
+        ("anim.gif", "anim.gif: an animated GIF of 2 frames, not one image"),
+        ("cut.gif", "cut.gif: cannot read this GIF file"),
+        ("notes.txt", "notes.txt: not a JPEG, PNG, TIFF, GIF or BMP file"),
+    ):
+        with pytest.raises(ValueError, match=match):
+            ld.detect_chessboard(tmp_path / name)

@@ -381,3 +381,59 @@ def test_csne_settles_without_qr_below_cond_1e7(monkeypatch):
     x = fit_module._solve(a, y)
     assert calls == []
     np.testing.assert_allclose(a @ x, y, rtol=0, atol=1e-12)
+
+
+# ------------------------------------------------------------- the minimax criterion
+
+#: Chebyshev's theorem: the best approximation of x^(n+1) on [−1, 1] by a polynomial of
+#: degree n errs by at most 2^(−n) (the monic T_(n+1) / 2^n equioscillates n + 2 times).
+#: Lawson's 60 passes come within 0.4 % of it on 4001 uniform points (measured, n = 3..8).
+CHEBYSHEV_REL = 0.01
+#: The grid holds ±1 and is dense: its optimum is 2^(−n) to this relative precision.
+CHEBYSHEV_GRID_REL = 1e-3
+
+
+@pytest.mark.parametrize("n", [3, 4, 6])
+def test_refine_max_reaches_chebyshevs_bound(n):
+    x = np.linspace(-1.0, 1.0, 4001)
+    src = np.column_stack([x, np.zeros_like(x)])
+    dst = np.column_stack([x ** (n + 1), np.zeros_like(x)])
+    lsq = ld.fit("polynomial", src, dst, order=n)
+    best = 2.0**-n
+    assert lsq.max_error > 1.5 * best  # least squares spends the ends of the interval
+    m = fit_module.refine_max(lsq.model, src, dst)
+    e = np.hypot(*(m.direct(src) - dst).T).max()
+    assert best * (1 - CHEBYSHEV_GRID_REL) <= e <= best * (1 + CHEBYSHEV_REL)
+    assert m.layout() == lsq.model.layout() and m.direction == lsq.model.direction
+
+
+def test_refine_max_lowers_a_nonlinear_fit_and_leaves_round_off_alone():
+    # A division model (nonlinear: a denominator) fitted to a radial distortion it cannot
+    # hold: the refinement lowers the max by halved linearized steps.
+    truth = ld.model("radial", [1.0, 0.0, -0.2, 0.0, 0.05])
+    g = np.stack(np.meshgrid(np.linspace(-1, 1, 41), np.linspace(-0.75, 0.75, 31)), -1)
+    src = g.reshape(-1, 2)
+    dst = truth.direct(src)
+    lsq = ld.fit("division", src, dst, order=2)
+    m = fit_module.refine_max(lsq.model, src, dst)
+    e = np.hypot(*(m.direct(src) - dst).T).max()
+    assert e < 0.9 * lsq.max_error
+    # Below the floor nothing moves: the same model comes back.
+    assert fit_module.refine_max(lsq.model, src, dst, floor=2 * lsq.max_error) is lsq.model
+
+
+def test_convert_model_criterion():
+    # OpenCV's sample camera (samples/data/left_intrinsics.yml), Brown of order 2 (no k3):
+    # least squares D∞ 7.38 px, minimax 1.44 px (measured), D̄ 0.56 → 0.99 px.
+    f, cx, cy = 535.9157, 342.2832, 235.5708
+    left = ld.Brown.from_opencv([-0.266373, -0.038589, 0.001783, -0.000281, 0.238392])
+    frame = ld.Frame(640 / f, 480 / f, center=(cx / f, cy / f), pixel_size=1 / f)
+    lsq = ld.convert_model(left, "brown", frame, order=2)
+    assert lsq.criterion == "lsq" and lsq.lsq_max_px is None
+    mm = ld.convert_model(left, "brown", frame, order=2, criterion="minimax")
+    assert mm.lsq_max_px == pytest.approx(lsq.max_px, rel=1e-12)
+    assert mm.lsq_mean_px == pytest.approx(lsq.mean_px, rel=1e-12)
+    assert mm.max_px < lsq.max_px / 4 and mm.mean_px > lsq.mean_px
+    assert mm.fit.max_error / frame.pixel == pytest.approx(mm.max_px, rel=1e-12)
+    with pytest.raises(ValueError, match='convert_model: criterion must be "lsq" or "minimax"'):
+        ld.convert_model(left, "brown", frame, order=2, criterion="Minimax")

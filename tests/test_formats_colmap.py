@@ -10,6 +10,7 @@ from pathlib import Path
 
 import cv2
 import numpy as np
+import pycolmap
 import pytest
 from hypothesis import given
 from hypothesis import strategies as st
@@ -761,3 +762,89 @@ def test_formats_table() -> None:
     rows = {f.name: f for f in ld.formats()}
     assert rows["colmap"].read and rows["colmap"].write and rows["colmap"].multi
     assert rows["colmap-bin"].read and rows["colmap-bin"].write
+
+
+# --- camera ids as COLMAP has them -----------------------------------------------------------
+
+#: Camera ids COLMAP accepts: 0 (legal, though read_write_model.py's examples start at 1),
+#: an ordinary one, and one past int32 (COLMAP's camera_t is uint32).
+IDS_AS_READ = (0, 7, 3_000_000_000)
+IDS_CAMERAS = "".join(
+    f"{cid} PINHOLE 800 600 {700 + i} {710 + i} 400 300\n" for i, cid in enumerate(IDS_AS_READ)
+)
+IDS_IMAGES = "".join(
+    f"{i + 1} 1 0 0 0 0 0 0 {cid} img{i}.png\n\n" for i, cid in enumerate(IDS_AS_READ)
+)
+
+
+def _pycolmap_model(d: Path) -> dict[int, tuple[str, list[float]]]:
+    rec = pycolmap.Reconstruction(str(d))
+    images = {im.name: im.camera_id for im in rec.images.values()}
+    return {
+        cid: (name, rec.cameras[cid].params.tolist())
+        for name, cid in sorted(images.items(), key=lambda kv: kv[0])
+    }
+
+
+@pytest.mark.parametrize("fmt", ["colmap", "colmap-bin"])
+def test_camera_ids_are_kept_as_read_pycolmap_oracle(fmt: str, tmp_path: Path) -> None:
+    src = tmp_path / "src"
+    src.mkdir()
+    (src / "cameras.txt").write_text(IDS_CAMERAS)
+    (src / "images.txt").write_text(IDS_IMAGES)
+    (src / "points3D.txt").write_text("")
+    want = _pycolmap_model(src)  # COLMAP's own reading: image → camera id → params
+    assert sorted(want) == sorted(IDS_AS_READ)
+    cams = ld.read_all(src / "cameras.txt")
+    assert list(cams) == [str(c) for c in IDS_AS_READ]
+    out = tmp_path / "out"
+    out.mkdir()
+    if fmt == "colmap":
+        (out / "images.txt").write_text(IDS_IMAGES)
+        (out / "points3D.txt").write_text("")
+        ld.write(cams, out / "cameras.txt", format=fmt)
+        assert ld.colmap_image_cameras(out)["img0.png"] == cams["0"]
+    else:  # a binary model: COLMAP's own images.bin etc., lensdist's cameras.bin
+        pycolmap.Reconstruction(str(src)).write_binary(str(out))
+        ld.write(cams, out / "cameras.bin", format=fmt)
+    # pycolmap reads what lensdist wrote with every image still on its own camera.
+    assert _pycolmap_model(out) == want
+
+
+def test_camera_ids_from_pycolmaps_binary(tmp_path: Path) -> None:
+    src = tmp_path / "src"
+    src.mkdir()
+    (src / "cameras.txt").write_text(IDS_CAMERAS)
+    (src / "images.txt").write_text(IDS_IMAGES)
+    (src / "points3D.txt").write_text("")
+    out = tmp_path / "bin"
+    out.mkdir()
+    pycolmap.Reconstruction(str(src)).write_binary(str(out))
+    cams = ld.read_all(out / "cameras.bin")
+    assert sorted(cams, key=int) == [str(c) for c in IDS_AS_READ]
+    assert cams["3000000000"].fx == 702.0 and cams["0"].fx == 700.0
+    # written back, the bytes are COLMAP's own, ids included
+    again = tmp_path / "again.bin"
+    ld.write(cams, again, format="colmap-bin")
+    assert again.read_bytes() == (out / "cameras.bin").read_bytes()
+
+
+def test_zero_id_name_is_kept_and_others_fill_from_one() -> None:
+    cams = {"x": cam_with(None), "0": cam_with(None), "y": cam_with(None)}
+    ids = [ln.split()[0] for ln in dumps(cams, "colmap").splitlines()[3:]]
+    assert ids == ["1", "0", "2"]
+
+
+def test_undistorted_model_with_camera_zero_still_points_at_its_camera(tmp_path: Path) -> None:
+    # The case of the issue: a model whose camera id is 0, undistorted; the written
+    # cameras.txt must keep id 0, or the written images.txt points nowhere.
+    sparse, images, out = tmp_path / "sparse", tmp_path / "images", tmp_path / "out"
+    sparse.mkdir()
+    images.mkdir()
+    (sparse / "cameras.txt").write_text("0 OPENCV 64 48 50 50 32 24 -0.1 0.01 0 0\n")
+    (sparse / "images.txt").write_text("1 1 0 0 0 0 0 0 0 a.png\n10 10 -1\n")
+    rng = np.random.default_rng(0)
+    cv2.imwrite(str(images / "a.png"), (rng.random((48, 64, 3)) * 255).astype(np.uint8))
+    ld.undistort_images(images, sparse, out)
+    assert list(ld.read_all(out / "cameras.txt")) == ["0"]
+    assert ld.colmap_image_cameras(out)["a.png"].model is None  # undistorted: a pinhole

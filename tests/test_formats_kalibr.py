@@ -25,9 +25,10 @@ STEREO = Path(__file__).parent / "data" / "formats" / "opencv" / "stereo_intrins
 #: The same closed form evaluated in another order of operations (numpy, cv2): a few
 #: ulps of a ~1000 px coordinate.
 FORMULA_TOL_PX = 1e-9
-#: A fit of k1 k2 p1 p2 to OpenCV's left camera (k3 = 0.24): the r⁶ term cannot be
-#: matched; over the frame the fit stays within half a pixel on average (7 px at the
-#: extreme corner, where k3 dominates).
+#: A least-squares fit of k1 k2 p1 p2 to OpenCV's left camera (k3 = 0.24): the r⁶ term
+#: cannot be matched; over the frame the fit stays within half a pixel on average (7 px at
+#: the extreme corner, where k3 dominates). ``ld.convert``'s default minimax fit trades
+#: that mean for its max (measured: mean 0.87 px, max 1.45 px).
 FIT_MEAN_TOL_PX = 0.5
 
 
@@ -161,7 +162,7 @@ def test_names_skew_and_convert(tmp_path):
     assert not fit.exact and len(fit.camera.model.k) == 2
     dropped = replace(left, model=ld.Brown(k=left.model.k[:2], p=left.model.p))
     assert fit.fidelity.max_px < ld.fidelity(left, dropped).max_px / 2
-    assert fit.fidelity.mean_px < FIT_MEAN_TOL_PX
+    assert fit.lsq is not None and fit.lsq.mean_px < FIT_MEAN_TOL_PX
 
 
 @st.composite

@@ -8,6 +8,7 @@ from dataclasses import replace
 from pathlib import Path
 
 import cv2
+import lensfunpy
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -24,9 +25,12 @@ CANON_V1 = DATA / "compact-canon.v1.excerpt.xml"
 CANON_V2 = DATA / "compact-canon.v2.excerpt.xml"
 SAMPLES = [PENTAX_V1, PENTAX_V2, CANON_V1, CANON_V2]
 
-#: Lensfun computes in float32 (7 digits): its printed regression values are reproduced to
-#: ~5e-5 px in float64; the issue asks for 0.01 px.
-REGRESSION_TOL_PX = 0.01
+#: The issue's bound for Lensfun master's printed regression values: they are float32
+#: results printed to 8 digits (~1e-4 px at 1000 px); lensdist reproduces them to 1e-4 px.
+MASTER_REGRESSION_TOL_PX = 0.002
+#: Lensfun (lensfunpy) computes in float32: coordinates ~4000 px hold ~3e-4 px, a few
+#: 1e-3 px after its polynomial; the issue's bound against Lensfun itself.
+LENSFUN_F32_TOL_PX = 0.01
 #: float64 evaluations of one formula written two ways (Horner vs powers), or a map and
 #: its Newton inverse: a few ulps of coordinates ~1000 px.
 SAME_FORMULA_TOL_PX = 1e-9
@@ -38,8 +42,8 @@ OPENCV_TOL_PX = 1e-8
 
 PTS = np.array([[0.0, 0.0], [751.0, 497.0], [810.0, 937.0], [1270.0, 100.0]])
 
-# lensfun/lensfun tests/test_modifier_regression.cpp (master; the same values at commits
-# 041cade72197377863c1b2257ddda9dec1cdbbee and b135e05d729d66c5e595d350d78e6a7bbcab31da):
+# lensfun/lensfun tests/test_modifier_regression.cpp as it is on master today (@ 1c8b8f07;
+# its values changed on 2019-06-21, "Adjusted unit tests to new mathematics"):
 # lfModifier(lens, focal, crop, 1500, 1000), ApplyGeometryDistortion of PTS.
 REGRESSION = [
     (
@@ -48,10 +52,10 @@ REGRESSION = [
         80.89,
         1.534,
         [
-            (-14.03764153, -9.35532570),
-            (751.00000000, 497.00000000),
-            (810.27246094, 938.97027588),
-            (1275.17346191, 96.02919769),
+            (-14.016061, -9.3409109),
+            (751.0, 497.0),
+            (810.27203, 938.96729),
+            (1275.1655, 96.035286),
         ],
     ),
     (
@@ -60,10 +64,10 @@ REGRESSION = [
         10.89,
         4.6,
         [
-            (28.85699272, 19.23155594),
-            (751.00000000, 497.00000000),
-            (809.50451660, 933.41711426),
-            (1260.12316895, 107.58076477),
+            (28.805828, 19.197506),
+            (751.0, 497.0),
+            (809.50531, 933.42279),
+            (1260.1396, 107.56808),
         ],
     ),
     (
@@ -72,10 +76,10 @@ REGRESSION = [
         30.89,
         1.534,
         [
-            (29.04440117, 19.35648155),
-            (750.99969482, 497.00045776),
-            (808.74157715, 927.89971924),
-            (1255.12915039, 111.41387939),
+            (29.019449, 19.339846),
+            (750.99969, 497.00046),
+            (808.74231, 927.90521),
+            (1255.1388, 111.40639),
         ],
     ),
 ]
@@ -127,7 +131,7 @@ def test_models_invert():
 def test_pentax_v2_values_as_printed():
     cams = ld.read_all(PENTAX_V2)
     assert len(cams) == 13
-    c = cams["Pentax Pentax-F 28-80mm f/3.5-4.5 @ 36 mm"]
+    c = cams["Pentax-F 28-80mm f/3.5-4.5 @ 36 mm"]
     assert c.model is not None and c.model.registry_name == "ptlens"
     assert c.model.params.tolist() == [-0.00951146, 0.0384678, -0.0644029]
     assert c.size == (3000, 2000) and c.unit_px == 1000.0
@@ -136,7 +140,7 @@ def test_pentax_v2_values_as_printed():
     pitch = math.hypot(36, 24) / 1.526 / math.hypot(1.5, 1) / 2 / 1000
     assert c.pixel_pitch_mm == (pitch, pitch)
     assert c.fx == 36 / pitch == c.fy
-    d = cams["Pentax smc Pentax-DA 50-200mm f/4-5.6 DA ED @ 50 mm"]
+    d = cams["smc Pentax-DA 50-200mm f/4-5.6 DA ED @ 50 mm"]
     assert d.model is not None and d.model.registry_name == "poly3"
     assert d.model.params.tolist() == [-0.004038]
     assert c.convention == "lensfun" and c.units == "scaled"
@@ -144,7 +148,7 @@ def test_pentax_v2_values_as_printed():
 
 def test_canon_v2_aspect_ratio_4_3_and_poly5():
     cams = ld.read_all(CANON_V2)
-    c = cams["Canon Canon PowerShot G12 & compatibles (Standard) @ 6.1 mm"]
+    c = cams["Canon PowerShot G12 & compatibles (Standard) @ 6.1 mm"]
     assert c.model is not None and c.model.registry_name == "poly5"
     assert c.model.params.tolist() == [-0.030571633, 0.004658548]
     assert c.size == (round(2000 * 4 / 3), 2000)
@@ -226,7 +230,7 @@ def test_center_offset_is_in_half_short_sides(tmp_path):
 def test_master_regression_values(db, lens, focal, crop, expected):
     cam = ld.lensfun_camera(db, lens=lens, focal=focal, image_size=(1500, 1000), crop_factor=crop)
     got = np.asarray(cam.distort_pixels(PTS))
-    assert np.abs(got - np.array(expected)).max() <= REGRESSION_TOL_PX
+    assert np.abs(got - np.array(expected)).max() <= MASTER_REGRESSION_TOL_PX
     # and back: the corrected pixel of each source position.
     np.testing.assert_allclose(cam.undistort_pixels(got), PTS, atol=1e-9)
 
@@ -236,7 +240,7 @@ def test_the_regression_holds_from_version_1_files_too():
     cam = ld.lensfun_camera(
         PENTAX_V1, lens=lens, focal=focal, image_size=(1500, 1000), crop_factor=crop
     )
-    assert np.abs(np.asarray(cam.distort_pixels(PTS)) - expected).max() <= REGRESSION_TOL_PX
+    assert np.abs(np.asarray(cam.distort_pixels(PTS)) - expected).max() <= MASTER_REGRESSION_TOL_PX
 
 
 def _hermite(y1, y2, y3, y4, t):
@@ -263,7 +267,9 @@ def test_master_ptlens_by_hand():
     )
     d = 1 - a - b - c
     w, h, crop, lcrop = 1500, 1000, 1.534, 1.526
-    unit = crop * math.hypot(w - 1, h - 1) / (2 * lcrop * math.hypot(1.5, 1))
+    # master's NormScale: hypot(36, 24) / crop / hypot(Width + 1, Height + 1) / RealFocal
+    # with Width = w − 1, against hugin_scale_in_millimeters (mod-coord.cpp).
+    unit = crop * math.hypot(w, h) / (2 * lcrop * math.hypot(1.5, 1))
     cx, cy = (w - 1) / 2, (h - 1) / 2
     x, y = (PTS[:, 0] - cx) / unit, (PTS[:, 1] - cy) / unit
     r = np.hypot(x, y)
@@ -274,44 +280,61 @@ def test_master_ptlens_by_hand():
     )
     np.testing.assert_allclose(cam.distort_pixels(PTS), expect, atol=SAME_FORMULA_TOL_PX)
     fam, terms, _, exact = lf.interpolate_distortion(
-        lf._match(lf._load(PENTAX_V2), "Pentax-F 28-80mm f/3.5-4.5", None, PENTAX_V2).entries, f
+        lf._find(lf._load(PENTAX_V2), "Pentax-F 28-80mm f/3.5-4.5", None, None, PENTAX_V2)[
+            1
+        ].entries,
+        f,
     )
     assert fam == "ptlens" and exact is None
     np.testing.assert_allclose(terms, (a, b, c), rtol=1e-14)
 
 
 def test_exact_focal_and_one_sided_interpolation():
-    entries = lf._match(lf._load(PENTAX_V2), "Pentax-F 28-80mm f/3.5-4.5", None, "db").entries
+    entries = lf._find(lf._load(PENTAX_V2), "Pentax-F 28-80mm f/3.5-4.5", None, None, "db")[
+        1
+    ].entries
     assert lf.interpolate_distortion(entries, 50.0)[1] == (0.000214314, 0.00652746, -0.0189032)
     assert lf.interpolate_distortion(entries, 20.0)[1] == (0.00103457, -0.0104385, -0.00251646)
     assert lf.interpolate_distortion(entries, 90.0)[1] == (-0.0033906, 0.0165939, -0.0253379)
 
 
-def test_semantics_0_3_differs_by_d_for_ptlens():
-    # Lensfun 0.3.x (libs/lensfun/legacy/ in master): the file's terms as they are, with
-    # NormScale = 2/(min(w,h) − 1) · coordinate_correction and the centre
-    # (w/min + center x)(min − 1)/2 — computed here from that documented formula (no
-    # 0.3.x reference values for this lens were found).
-    db, lens, focal, crop, _ = REGRESSION[2]
-    w, h = 1500, 1000
-    old = ld.lensfun_camera(
-        db, lens=lens, focal=focal, image_size=(w, h), crop_factor=crop, semantics="0.3"
-    )
-    new = ld.lensfun_camera(db, lens=lens, focal=focal, image_size=(w, h), crop_factor=crop)
-    assert old.model is not None and old.model.registry_name == "ptlens"
-    a, b, c = old.model.params
-    size, ar = min(w, h), w / h
-    cc = 1.526 / crop * math.hypot(1.5, 1) / math.hypot(ar, 1)
-    ns = 2 / (size - 1) * cc
-    cxn, cyn = w / size * cc, h / size * cc
+def _legacy_ptlens(a, b, c, w, h, crop, lcrop, laspect, centre_extent):
+    """Lensfun 0.3.x's lfModifier and ModifyCoord_Dist_PTLens, written from its code
+    (libs/lensfun/modifier.cpp and mod-coord.cpp at v0.3.2 and v0.3.4): the file's terms as
+    they are, NormScale = 2 / size · coordinate_correction and the centre Width / size in
+    normalized units, with Width, Height = ``centre_extent(w, h)``; 0.3.2 also scales by
+    size − 1 where 0.3.4's size is already min(w − 1, h − 1)."""
+    ew, eh, span = centre_extent(w, h)
+    size = min(ew, eh)
+    cc = lcrop / crop * math.hypot(laspect, 1) / math.hypot(max(ew, eh) / size, 1)
+    ns = 2 / span * cc
+    cxn, cyn = ew / size * cc, eh / size * cc
     x, y = PTS[:, 0] * ns - cxn, PTS[:, 1] * ns - cyn
     r = np.hypot(x, y)
     f = a * r**3 + b * r**2 + c * r + 1 - a - b - c
-    expect = np.stack([(x * f + cxn) / ns, (y * f + cyn) / ns], axis=1)
-    got_old = np.asarray(old.distort_pixels(PTS))
-    np.testing.assert_allclose(got_old, expect, atol=SAME_FORMULA_TOL_PX)
-    dx = np.abs(got_old - np.asarray(new.distort_pixels(PTS)))[:, 0]
-    assert 16.0 < dx[0] < 17.0  # the corner, in x: the issue's "up to 16 px"
+    return np.stack([(x * f + cxn) / ns, (y * f + cyn) / ns], axis=1)
+
+
+def test_semantics_0_3_and_0_3_2_differ_by_d_for_ptlens():
+    db, lens, focal, crop, _ = REGRESSION[2]
+    w, h = 1500, 1000
+    new = ld.lensfun_camera(db, lens=lens, focal=focal, image_size=(w, h), crop_factor=crop)
+    got = {}
+    for sem, extent in (
+        ("0.3", lambda w, h: (w - 1, h - 1, min(w - 1, h - 1))),  # 085aaeca: pixel centres
+        ("0.3.2", lambda w, h: (w, h, min(w, h) - 1)),
+    ):
+        cam = ld.lensfun_camera(
+            db, lens=lens, focal=focal, image_size=(w, h), crop_factor=crop, semantics=sem
+        )
+        assert cam.model is not None and cam.model.registry_name == "ptlens"
+        expect = _legacy_ptlens(*cam.model.params, w, h, crop, 1.526, 1.5, extent)
+        got[sem] = np.asarray(cam.distort_pixels(PTS))
+        np.testing.assert_allclose(got[sem], expect, atol=SAME_FORMULA_TOL_PX)
+    dx = np.abs(got["0.3"] - np.asarray(new.distort_pixels(PTS)))[:, 0]
+    assert 16.0 < dx[0] < 17.0  # the corner, in x: master divides d out of the terms
+    # 0.3.2 against 0.3.4: their extents differ by a pixel in 1000 (0.0086 px here).
+    assert 0.005 < np.abs(got["0.3"] - got["0.3.2"]).max() < 0.1
 
 
 def test_lens_matching():
@@ -319,14 +342,15 @@ def test_lens_matching():
         PENTAX_V2, lens="smc pentax-da  50-200mm f/4-5.6 DA ED", focal=80.89,
         image_size=(1500, 1000), crop_factor=1.534,
     )  # fmt: skip
-    assert cam.name.startswith("Pentax smc Pentax-DA 50-200mm")
+    assert cam.name.startswith("smc Pentax-DA 50-200mm")
     assert ld.lensfun_camera(
         CANON_V2, lens="fixed lens", focal=10, image_size=(400, 300), crop_factor=4.6,
         maker="canon",
     ).model is not None  # fmt: skip
-    with pytest.raises(ld.FormatError, match="2 lenses match"):
+    # The folder holds the v1 and the v2 excerpt: the same lens twice.
+    with pytest.raises(ld.FormatError, match=r"2 lenses match.*holds this lens twice"):
         ld.lensfun_camera(DATA, lens="Pentax-F 28-80mm f/3.5-4.5", focal=30, image_size=(10, 10),
-                          crop_factor=1.5)  # fmt: skip
+                          crop_factor=1.55)  # fmt: skip
     with pytest.raises(ld.FormatError, match="no lens named"):
         ld.lensfun_camera(PENTAX_V2, lens="Nikkor", focal=30, image_size=(10, 10), crop_factor=1.5)
     with pytest.raises(ld.FormatError, match="no lens named"):
@@ -334,7 +358,9 @@ def test_lens_matching():
             PENTAX_V2, lens="Pentax-F 28-80mm f/3.5-4.5", maker="Canon", focal=30,
             image_size=(10, 10), crop_factor=1.5,
         )  # fmt: skip
-    with pytest.raises(ValueError, match="crop factor"):
+    with pytest.raises(
+        ValueError, match=r"calibrated at crop factor 1\.526.*smaller crop factor 1"
+    ):
         ld.lensfun_camera(
             PENTAX_V2, lens="Pentax-F 28-80mm f/3.5-4.5", focal=30, image_size=(10, 10),
             crop_factor=1.0,
@@ -488,3 +514,103 @@ def test_acm_and_none_entries_are_skipped(tmp_path):
         )
     )
     assert list(ld.read_all(f)) == ["M L @ 20 mm"]
+
+
+# --- lens and camera lookup, names, sizes -----------------------------------------------
+
+
+def test_find_lens_reports_what_lensfun_reports():
+    x = ld.lensfun_find_lens(PENTAX_V1, "pentax-f  28-80MM f/3.5-4.5")
+    assert (x.maker, x.model, x.crop_factor, x.aspect) == (
+        "Pentax", "Pentax-F 28-80mm f/3.5-4.5", 1.526, 1.5,
+    )  # fmt: skip
+    assert x.calibrated_focals == (28.0, 36.0, 50.0, 68.0, 80.0)
+    assert x.focal_range == (28.0, 80.0) and x.distortion_model == "ptlens"
+    assert x.file == str(PENTAX_V1) and x.line == 3
+    # The same, from Lensfun 0.3.4 reading the same file (lensfunpy, this file only).
+    alone = lensfunpy.Database(paths=[str(PENTAX_V1)], load_common=False, load_bundled=False)
+    [theirs] = [lens for lens in alone.lenses if lens.model == x.model]
+    assert (theirs.maker, theirs.min_focal, theirs.max_focal) == (x.maker, *x.focal_range)
+    assert sorted(c.focal for c in theirs.calib_distortion) == list(x.calibrated_focals)
+    c = ld.lensfun_find_camera(CANON_V1, "canon", "Canon  PowerShot G12")
+    assert (c.maker, c.model, c.crop_factor, c.mounts) == (
+        "Canon", "Canon PowerShot G12", 4.63, ("canonG12",),
+    )  # fmt: skip
+
+
+def test_the_last_untranslated_model_is_the_name(tmp_path):
+    # lensfun/lensfun data/db/slr-nikon.xml has <model>… VR 168</model><model>… VR</model>.
+    f = tmp_path / "two_models.xml"
+    two = GOOD.replace("<model>L</model>", "<model>L 168</model><model>L</model><mount>M</mount>")
+    f.write_text(two.replace('version="2"', 'version="1"'))  # Lensfun 0.3.4 reads 1
+    theirs = lensfunpy.Database(paths=[str(f)], load_common=False, load_bundled=False)
+    assert [lens.model for lens in theirs.lenses] == ["L"]
+    assert ld.lensfun_find_lens(f, "L").model == "L"
+    assert list(ld.read_all(f)) == ["M L @ 20 mm"]
+
+
+def test_a_database_without_distortion_says_so(tmp_path):
+    # compact-canon's <camera> with its <lens> taken out: cameras only.
+    text = CANON_V1.read_text()
+    cut = text[: text.index("    <lens>")] + "</lensdatabase>\n"
+    f = tmp_path / "cameras_only.xml"
+    f.write_text(cut)
+    with pytest.raises(ld.FormatError, match=r"cameras_only\.xml.*no lens with a distortion"):
+        ld.read_all(f)
+    with pytest.raises(ld.FormatError, match="no lens with a distortion calibration"):
+        ld.lensfun_camera(f, "fixed lens", 10, (400, 300), 4.63)
+    assert ld.lensfun_find_camera(f, "Canon", "Canon PowerShot G12").crop_factor == 4.63
+    # A lens without one, in a database with others, is named.
+    g = tmp_path / "no_dist.xml"
+    g.write_text(GOOD.replace("</lensdatabase>", "<lens><maker>M</maker><model>K</model>"
+                              "<cropfactor>1.5</cropfactor></lens></lensdatabase>"))  # fmt: skip
+    assert ld.lensfun_find_lens(g, "K").calibrated_focals == ()
+    with pytest.raises(ld.FormatError, match=r"'K'.*has no distortion calibration"):
+        ld.lensfun_camera(g, "K", 10, (400, 300), 1.5)
+
+
+def test_read_names_a_lens_by_its_own_model_name():
+    cams = ld.read_all(CANON_V2)
+    name = "Canon PowerShot G12 & compatibles (Standard) @ 6.1 mm"
+    assert name in cams and not any(n.startswith("Canon Canon") for n in cams)
+    assert ld.read(f"{CANON_V2}#{name}") == cams[name]
+    # A model that does not contain the maker keeps it in front.
+    assert lf._lens_name("Samyang", "8mm f/3.5 Fish-Eye CS") == "Samyang 8mm f/3.5 Fish-Eye CS"
+
+
+@pytest.mark.parametrize("size", [(4000, 3000), (3001, 1999)])
+def test_read_with_an_image_size_is_lensfun_0_3_4_at_that_size(size):
+    # ld.read(..., image_size=) gives the image of the calibration camera at that size,
+    # as Lensfun 0.3.4 (lensfunpy, reading the same file) corrects it.
+    name = "Canon PowerShot G12 & compatibles (Standard) @ 8.108 mm"
+    cam = ld.read(CANON_V1, name=name, image_size=size)
+    assert cam.size == size and cam.name == name
+    theirs = lensfunpy.Database(paths=[str(CANON_V1)], load_common=False, load_bundled=False)
+    [lens] = theirs.lenses
+    mod = lensfunpy.Modifier(lens, lens.crop_factor, *size)
+    mod.initialize(8.108, 4.0, 1000.0, 1.0, flags=lensfunpy.ModifyFlags.DISTORTION)
+    w, h = size
+    pts = np.array([[0.0, 0.0], [w - 1.0, 0.0], [w / 3, h / 2], [w - 1.0, h - 1.0]])
+    want = np.array([mod.apply_geometry_distortion(x, y, 1, 1)[0, 0] for x, y in pts])
+    assert np.abs(np.asarray(cam.distort_pixels(pts)) - want).max() <= LENSFUN_F32_TOL_PX
+    same = ld.lensfun_camera(CANON_V1, name.split(" @ ")[0], 8.108, size, 4.63, semantics="0.3")
+    assert (cam.cx, cam.cy, cam.unit_px, cam.model) == (same.cx, same.cy, same.unit_px, same.model)
+
+
+def test_a_lens_from_find_lens_is_used_as_it_is(tmp_path):
+    x = ld.lensfun_find_lens(PENTAX_V2, "Pentax-F 28-80mm f/3.5-4.5")
+    by_name = ld.lensfun_camera(PENTAX_V2, x.model, 30.89, (1500, 1000), 1.534)
+    assert ld.lensfun_camera(PENTAX_V2, x, 30.89, (1500, 1000), 1.534) == by_name
+    with pytest.raises(ld.FormatError, match="is not in it"):
+        ld.lensfun_camera(CANON_V2, x, 30.89, (1500, 1000), 1.534)
+    with pytest.raises(ValueError, match="smaller crop factor"):
+        ld.lensfun_camera(PENTAX_V2, x, 30.89, (1500, 1000), 1.0)
+
+
+def test_a_camera_read_at_an_image_size_is_written_with_the_files_texts(tmp_path):
+    cams = ld.read_all(PENTAX_V2, image_size=(4000, 3000))
+    out = tmp_path / "sized.xml"
+    ld.write(cams, out, format="lensfun")
+    # The same entries as the nominal reading writes: the file's own digits.
+    assert out.read_text() == dumps(ld.read_all(PENTAX_V2), "lensfun")
+    assert ld.read_all(out, image_size=(4000, 3000)) == cams

@@ -26,8 +26,9 @@ SAMPLES = [CAM0, REF, FIG]
 #: operations: a few ulps of a ~4000 px coordinate.
 PROJECT_TOL_PX = 1e-8
 #: A rational OPENCV8 fit of a Kannala–Brandt fisheye over an 800×800 frame, 109° across
-#: its diagonal: the rational model follows it to a fraction of a pixel on average
-#: (0.15 px; 6.6 px at the extreme corners).
+#: its diagonal: the least-squares rational model follows it to a fraction of a pixel on
+#: average (0.15 px; 6.6 px at the extreme corners). ``ld.convert``'s default minimax fit
+#: trades that mean for its max (measured: mean 0.56 px, max 2.19 px).
 FIT_MEAN_TOL_PX = 0.5
 
 
@@ -130,7 +131,8 @@ def test_smallest_model_written(tmp_path):
     )
     fit = ld.convert(fish, "mrcal")
     assert not fit.exact and "'LENSMODEL_OPENCV8'" in dumps(fit.camera, "mrcal")
-    assert fit.fidelity.mean_px < FIT_MEAN_TOL_PX
+    assert fit.lsq is not None and fit.lsq.mean_px < FIT_MEAN_TOL_PX
+    assert fit.fidelity.max_px < fit.lsq.max_px
 
 
 @st.composite

@@ -200,7 +200,7 @@ BAD = {
     "unknown model": AELLA.read_text().replace("plumb_bob", "polynomial"),
     "non-number": AELLA.read_text().replace("484.974479", "4x4"),
     "wrong count": AELLA.read_text().replace("  cols: 5\n", "  cols: 6\n"),
-    "plumb_bob with 8": _variant("plumb_bob", [0.1] * 8),
+    "plumb_bob with 6": _variant("plumb_bob", [0.1] * 6),
     "K not 3x3": AELLA.read_text().replace(
         "  rows: 3\n  cols: 3\n  data: [484", "  rows: 1\n  cols: 9\n  data: [484"
     ),
@@ -215,3 +215,55 @@ def test_malformed(tmp_path, what):
     with pytest.raises(FormatError) as e:
         ld.read(p, format="ros")
     assert "bad_file.yaml" in str(e.value)
+
+
+ZENG = DATA / "zengletian1491_rgbd_tm_camera_info.yaml"
+
+
+def test_rational_polynomial_with_five_coefficients_is_what_opencv_computes(tmp_path):
+    # A real camera_info (an Asus ZenPhone's, from TangoRosStreamer) with
+    # distortion_model rational_polynomial and 5 values: image_geometry hands D to OpenCV
+    # as it is, so OpenCV's 5-coefficient model is what ROS computes with.
+    with pytest.warns(UserWarning, match="rational_polynomial with 5 coefficients"):
+        cam = ld.read(ZENG)
+    assert "image_geometry" in cam.source["note"]
+    assert cam.model.k == (0.09370951394834764, -0.1640721737187069, 0.1224192868301668)
+    assert cam.model.p == (0.0, 0.0) and cam.model.denominator == ()
+    K = np.array(
+        [
+            [1484.120151053405, 0.0, 982.1869163422028],
+            [0, 1483.296808359715, 543.0569322723705],
+            [0, 0, 1],
+        ]
+    )
+    D = np.array([0.09370951394834764, -0.1640721737187069, 0.0, 0.0, 0.1224192868301668])
+    ideal = cam.frame_grid(81).reshape(-1, 2)
+    xy = np.asarray(cam.to_normalized(ideal))
+    ref, _ = cv2.projectPoints(
+        np.column_stack([xy, np.ones(len(xy))]), np.zeros(3), np.zeros(3), K, D
+    )
+    assert np.abs(np.asarray(cam.distort_pixels(ideal)) - ref.reshape(-1, 2)).max() < PROJECT_TOL_PX
+    # written back as ROS wrote it: the same model name and count, digit for digit
+    out = tmp_path / "back.yaml"
+    ld.write(cam, out, format="ros")
+    assert out.read_text() == ZENG.read_text()
+
+
+def test_d_of_a_length_opencv_does_not_take_is_still_refused(tmp_path):
+    p = tmp_path / "rat6.yaml"
+    p.write_text(_variant("rational_polynomial", [0.1, 0.01, 0.0, 0.0, 0.001, 0.02]))
+    with pytest.raises(FormatError, match=r"OpenCV's 4, 5, 8, 12 or 14\), got 6"):
+        ld.read(p)
+
+
+def test_plumb_bob_with_eight_is_read_as_opencv_reads_it_too(tmp_path):
+    # The same cause: image_geometry passes D to OpenCV for plumb_bob as well.
+    d = [-0.2, 0.05, 0.001, -0.0005, 0.01, 0.1, 0.02, 0.003]
+    p = tmp_path / "pb8.yaml"
+    p.write_text(_variant("plumb_bob", d))
+    with pytest.warns(UserWarning, match="plumb_bob with 8 coefficients"):
+        cam = ld.read(p)
+    assert cam.model == ld.Brown.from_opencv(d)
+    out = tmp_path / "back.yaml"
+    ld.write(cam, out, format="ros")
+    assert "distortion_model: plumb_bob" in out.read_text() and "cols: 8" in out.read_text()

@@ -315,8 +315,9 @@ def test_colmap_project_maps_images_and_writes_a_pinhole_model(tmp_path):
         out = tmp_path / f"out-{Path(spec).name}"
         r = ld.undistort_images(paths, spec, out)
         assert r.ok, r.failed
+        # Each output under its images.txt name, subfolder included.
         for p, cid in zip(paths, ("1", "2", "1"), strict=True):
-            got, _ = ld.read_image(out / p.name)
+            got, _ = ld.read_image(out / p.relative_to(src))
             assert np.array_equal(got, ld.undistort_image(ld.read_image(p)[0], cams[cid]))
         assert sorted(Path(p).name for p in r.cameras) == [
             "cameras.txt",
@@ -349,6 +350,102 @@ def test_colmap_distort_keeps_images_txt_and_bad_points_are_refused(tmp_path):
     with pytest.raises(ld.FormatError, match="POINTS2D") as e:
         ld.undistort_images([src / "a.png"], d, tmp_path / "out2")
     assert f"{d / 'images.txt'}:2" in str(e.value)
+
+
+RIG_IMAGES = """# a rig: two cameras, image names with folders (COLMAP's image_path-relative NAME)
+1 1 0 0 0 0 0 0 1 left/0001.png
+10.5 12.25 7
+2 1 0 0 0 1 0 0 2 right/0001.png
+20.0 22.0 7
+3 1 0 0 0 2 0 0 1 0002.png
+
+"""
+
+
+def rig_model(tmp_path: Path) -> tuple[Path, Path]:
+    d = tmp_path / "sparse" / "0"
+    d.mkdir(parents=True)
+    ld.write({"1": CAM, "2": CAM2}, d / "cameras.txt")
+    (d / "images.txt").write_text(RIG_IMAGES)
+    images = tmp_path / "images"
+    for i, rel in enumerate(("left/0001.png", "right/0001.png", "0002.png")):
+        (images / rel).parent.mkdir(parents=True, exist_ok=True)
+        ld.write_image(images / rel, picture(i))
+    return d, images
+
+
+def test_colmap_rig_images_in_subfolders(tmp_path, capsys):
+    # undistort-images sparse/0 images/ -o out finds every image of the model under
+    # images/, subfolders included, and writes each under its name: the output
+    # images.txt names the files written.
+    d, images = rig_model(tmp_path)
+    ld.write_image(images / "right" / "unregistered.png", picture(9))  # not in the model
+    out = tmp_path / "out"
+    rc = main(["undistort-images", str(d), str(images), "-o", str(out)])
+    err = capsys.readouterr().err
+    assert rc == 0, err
+    assert "written 3, skipped 0, failed 0 of 3" in err
+    assert "1 image file(s) under" in err and "unregistered.png" in err  # a note, left out
+    cams = ld.read_all(d / "cameras.txt")
+    for rel, cid in (("left/0001.png", "1"), ("right/0001.png", "2"), ("0002.png", "1")):
+        got, _ = ld.read_image(out / rel)
+        assert np.array_equal(got, ld.undistort_image(ld.read_image(images / rel)[0], cams[cid]))
+    named = ld.read_colmap_images(out / "images.txt")
+    assert sorted(named) == ["0002.png", "left/0001.png", "right/0001.png"]
+    assert all((out / name).is_file() for name in named)
+    assert not (out / "right" / "unregistered.png").exists()
+    # Files given one by one land under their names too.
+    r = ld.undistort_images([images / "right" / "0001.png"], d, tmp_path / "one")
+    assert r.written == (str(tmp_path / "one" / "right" / "0001.png"),)
+
+
+def test_colmap_image_missing_from_the_folder_fails_by_name(tmp_path):
+    d, images = rig_model(tmp_path)
+    (images / "right" / "0001.png").unlink()
+    r = ld.undistort_images(images, d, tmp_path / "out")
+    assert len(r.written) == 2 and [Path(p).name for p, _ in r.failed] == ["0001.png"]
+    assert "listed in" in r.failed[0][1] and "images.txt" in r.failed[0][1]
+    # A folder under which none of the model's images lies is the wrong one: said so.
+    with pytest.raises(ValueError, match="image_path"):
+        ld.undistort_images(images / "left", d, tmp_path / "out2")
+    assert not (tmp_path / "out2").exists() or not os.listdir(tmp_path / "out2")
+
+
+def test_colmap_names_that_leave_the_folder_are_refused(tmp_path):
+    d, images = rig_model(tmp_path)
+    (d / "images.txt").write_text("1 1 0 0 0 0 0 0 1 ../0002.png\n\n")
+    with pytest.raises(ld.FormatError, match="not a path inside the image folder"):
+        ld.undistort_images(images, d, tmp_path / "out")
+
+
+def test_no_camera_file_when_no_image_succeeded(tmp_path):
+    bad = tmp_path / "in"
+    bad.mkdir()
+    (bad / "a.png").write_bytes(b"\x89PNG\r\n\x1a\n broken")
+    r = ld.undistort_images(bad, CAM, tmp_path / "out")
+    assert not r.written and len(r.failed) == 1 and r.cameras == ()
+    assert os.listdir(tmp_path / "out") == []
+    # A COLMAP model with every image failing writes no model either.
+    d, images = rig_model(tmp_path)
+    for p in images.rglob("*.png"):
+        p.write_bytes(b"not an image")
+    r = ld.undistort_images(images, d, tmp_path / "colmap-out")
+    assert len(r.failed) == 3 and r.cameras == () and os.listdir(tmp_path / "colmap-out") == []
+
+
+def test_batch_crop_holds_for_its_interpolation(tmp_path):
+    images = make_images(tmp_path / "in", 1)
+    for interpolation in ("bilinear", "bicubic"):
+        out = tmp_path / interpolation
+        r = ld.undistort_images(
+            images, CAM, out, new_camera="crop", interpolation=interpolation, fill=255
+        )
+        got, _ = ld.read_image(r.written[0])
+        src, _ = ld.read_image(images[0])
+        want = ld.undistort_image(src, CAM, "crop", interpolation=interpolation, fill=255)
+        assert np.array_equal(got, want)
+        new = ld.new_camera(CAM, "crop", interpolation=interpolation)
+        assert ld.read(r.cameras[0]) == replace(new, name=CAM.name)
 
 
 def test_real_colmap_cameras_resolve_names(tmp_path):
@@ -429,6 +526,19 @@ def test_cli_failures_are_one_line_each_and_exit_3(tmp_path, capsys):
     assert len(failed) == 1 and str(bad) in failed[0] and "Traceback" not in "".join(err)
     assert "written 2, skipped 0, failed 1 of 3" in err[-1]
     assert sorted(os.listdir(tmp_path / "out")) == ["camera.yml", "img00.jpg", "img01.jpg"]
+
+
+def test_cli_says_overwrite_as_a_flag(tmp_path, capsys):
+    # The library says "use overwrite=True"; the command line names its flag.
+    images = make_images(tmp_path / "in", 1)
+    ld.undistort_images(images, CAM, tmp_path / "out")
+    ld.write(CAM, tmp_path / "cam.yml")
+    args = ["undistort-images", str(tmp_path / "cam.yml"), str(images[0]), "-o"]
+    assert main([*args, str(tmp_path / "out"), "--fit", "full"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "use --overwrite" in err[0] and "overwrite=True" not in err[0]
+    with pytest.raises(ValueError, match=r"use overwrite=True"):
+        ld.undistort_images(images, CAM, tmp_path / "out", new_camera="full")
 
 
 @pytest.mark.parametrize(

@@ -172,3 +172,23 @@ def test_bad_arguments() -> None:
         ld.distort_map("camera")  # type: ignore[call-overload]
     with pytest.raises(ValueError, match="threads"):
         ld.undistort_map(cam, threads=0)
+
+
+@pytest.mark.parametrize("fit", ["same", "crop", "full"])
+@pytest.mark.parametrize("interpolation", ["bilinear", "lanczos3"])
+def test_distort_image_takes_the_fit_names(fit: str, interpolation: str) -> None:
+    # ld.distort_image takes "same" | "crop" | "full" as ld.undistort_image and
+    # distort-images --fit do: the camera the undistorted image was made in.
+    cam = opencv_camera()
+    new = ld.new_camera(cam, fit, interpolation=interpolation)
+    ideal = np.random.default_rng(3).random((new.height, new.width), dtype=np.float32)
+    got = ld.distort_image(ideal, cam, fit, interpolation=interpolation)
+    assert np.array_equal(got, ld.distort_image(ideal, cam, new, interpolation=interpolation))
+
+
+def test_distort_image_same_is_none() -> None:
+    cam = opencv_camera()
+    ideal = np.random.default_rng(4).random((cam.height, cam.width), dtype=np.float32)
+    assert np.array_equal(ld.distort_image(ideal, cam, "same"), ld.distort_image(ideal, cam))
+    with pytest.raises(ValueError, match="'same', 'crop' or 'full'"):
+        ld.distort_image(ideal, cam, "wide")

@@ -158,7 +158,9 @@ def test_table_2_inverse_loop():
 @given(st.floats(-3, 3).filter(lambda v: abs(v) > 1e-9), st.integers(1, 60))
 def test_fuss_catalan_numbers(k1, n):
     b = ld.inverse_series([k1], n)[-1]
-    want = (-k1) ** n * math.comb(3 * n, n) / (2 * n + 1)
+    # In exact rationals: (−k1)ⁿ alone can be subnormal (2e-6 ** 55 = 3.6e-314, 1e-10
+    # relative precision left) where the coefficient itself is a normal 8.7e-272.
+    want = float(Fraction(-k1) ** n * math.comb(3 * n, n) / (2 * n + 1))
     assert _close(b, want, 1e-12)
 
 

@@ -14,10 +14,12 @@ from pathlib import Path
 import cv2
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 import lensdist as ld
 from lensdist.formats.photomodeler import read_report
-from lensdist.image.new_camera import CLIP_HALF_ANGLE_DEG
+from lensdist.image.new_camera import CLIP_HALF_ANGLE_DEG, TAP_INSET_PX
 
 ROOT = Path(__file__).resolve().parent.parent
 DATA = ROOT / "tests" / "data" / "formats"
@@ -83,11 +85,15 @@ def past_fold(cam: ld.Camera, new: ld.Camera, p: np.ndarray) -> np.ndarray:
     return np.hypot(*np.moveaxis(xy - c, -1, 0)) >= m.invertible_radius
 
 
-def crop_valid(cam: ld.Camera, new: ld.Camera, clip: bool = False) -> np.ndarray:
-    """(H, W): whether each pixel of ``new`` has a source in the frame, per the map."""
+def crop_valid(
+    cam: ld.Camera, new: ld.Camera, clip: bool = False, interpolation: str = "nearest"
+) -> np.ndarray:
+    """(H, W): whether each pixel of ``new`` has a source in the frame, per the map, with
+    every tap of ``interpolation`` inside it ("nearest": the pixel-corner frame)."""
     m = ld.undistort_map(cam, new).astype(np.float64)
     w, h = cam.size
-    lo, s = -0.5 - MAP_SLACK_PX, MAP_SLACK_PX
+    taps = TAP_INSET_PX[interpolation]
+    lo, s = -0.5 + taps - MAP_SLACK_PX, MAP_SLACK_PX - taps
     with np.errstate(invalid="ignore"):
         ok = (m[..., 0] >= lo) & (m[..., 0] <= w - 0.5 + s)
         ok &= (m[..., 1] >= lo) & (m[..., 1] <= h - 0.5 + s)
@@ -98,16 +104,21 @@ def crop_valid(cam: ld.Camera, new: ld.Camera, clip: bool = False) -> np.ndarray
     return ok
 
 
-def assert_crop(cam: ld.Camera, new: ld.Camera, clip: bool = False) -> None:
-    """Every pixel of the map has a source inside the frame (none NaN), and zoomed out by
-    0.1 % some pixel has none (or, for a clipped region, lies past the clip)."""
+def assert_crop(
+    cam: ld.Camera, new: ld.Camera, clip: bool = False, interpolation: str = "bilinear"
+) -> None:
+    """Every pixel of the map has a source inside the frame (none NaN) with all the taps
+    of ``interpolation`` (the crop's default: bilinear, [0, w − 1] × [0, h − 1]), and
+    zoomed out by 0.1 % some pixel has none (or, for a clipped region, lies past the
+    clip)."""
     m = ld.undistort_map(cam, new)
     assert not np.isnan(m).any()
     w, h = cam.size
-    assert m[..., 0].min() >= -0.5 - MAP_SLACK_PX and m[..., 0].max() <= w - 0.5 + MAP_SLACK_PX
-    assert m[..., 1].min() >= -0.5 - MAP_SLACK_PX and m[..., 1].max() <= h - 0.5 + MAP_SLACK_PX
-    assert crop_valid(cam, new).all()
-    assert not crop_valid(cam, zoomed(new, 1 / MAXIMAL_ZOOM), clip).all()
+    lo = -0.5 + TAP_INSET_PX[interpolation] - MAP_SLACK_PX
+    assert m[..., 0].min() >= lo and m[..., 0].max() <= w - 1 - lo
+    assert m[..., 1].min() >= lo and m[..., 1].max() <= h - 1 - lo
+    assert crop_valid(cam, new, interpolation=interpolation).all()
+    assert not crop_valid(cam, zoomed(new, 1 / MAXIMAL_ZOOM), clip, interpolation).all()
 
 
 def frame_points(cam: ld.Camera, clip: bool = False) -> np.ndarray:
@@ -301,23 +312,34 @@ def opencv_new(cam: ld.Camera, alpha: float, centred: bool) -> ld.Camera:
 
 
 def test_crop_against_opencv() -> None:
-    # OpenCV's sample camera (fx, fy; ours keep fx = fy):
-    #   free:    OpenCV fx 479.79, fy 503.85 (stretched: its grid fits each axis alone);
-    #            ours 502.948: taller than OpenCV's rectangle (479 px / 502.95 = 0.9524
-    #            normalized units against 0.9507), narrower than its stretched width.
-    #   centred: OpenCV f 523.554, ours 522.502: 0.2 % more of the scene, still valid.
-    # Both of OpenCV's crops are valid on this camera, only not the largest.
+    # OpenCV's sample camera (fx, fy; ours keep fx = fy). OpenCV's grid runs over the pixel
+    # centres 0 … w − 1, the frame a bilinear crop (ours by default) keeps its taps in:
+    #   free:    OpenCV fx 479.79, fy 503.85 (stretched: its grid fits each axis alone),
+    #            and its map reads at y = −0.12, past that frame (a tap in the border);
+    #            ours 504.14, all taps inside.
+    #   centred: OpenCV f 523.554, valid; ours 523.552: a little more of the scene.
+    # For "nearest" the frame is the pixel-corner one, where ours are 502.948 (taller
+    # than OpenCV's rectangle: 479 px / 502.95 = 0.9524 normalized units against 0.9507)
+    # and 522.502 (0.2 % more of the scene than OpenCV's centred crop).
     cam = opencv_camera()
+    free = opencv_new(cam, 0.0, False)
+    assert crop_valid(cam, free).all()  # inside the pixel-corner frame
+    assert not crop_valid(cam, free, interpolation="bilinear").all()
     for centred in (False, True):
         cv = opencv_new(cam, 0.0, centred)
-        ours = ld.new_camera(cam, "crop", center_principal_point=centred)
-        if crop_valid(cam, cv).all():
-            # The largest square-pixel rectangle inside OpenCV's valid one has f =
-            # max(fx, fy); ours is at least as large.
-            assert ours.fy <= max(cv.fx, cv.fy) * (1 + 1e-12)
-            if centred:  # the same shape as OpenCV's, and 0.2 % larger
-                assert ours.fx < cv.fx * (1 - 1e-3)
-        assert_crop(cam, ours)
+        for interpolation in ("nearest", "bilinear"):
+            ours = ld.new_camera(
+                cam, "crop", center_principal_point=centred, interpolation=interpolation
+            )
+            if crop_valid(cam, cv, interpolation=interpolation).all():
+                # The largest square-pixel rectangle inside OpenCV's valid one has f =
+                # max(fx, fy); ours is at least as large.
+                assert ours.fy <= max(cv.fx, cv.fy) * (1 + 1e-12)
+            assert_crop(cam, ours, interpolation=interpolation)
+    centred_cv = opencv_new(cam, 0.0, True)
+    assert crop_valid(cam, centred_cv, interpolation="bilinear").all()
+    nearest = ld.new_camera(cam, "crop", center_principal_point=True, interpolation="nearest")
+    assert nearest.fx < centred_cv.fx * (1 - 1e-3)  # the same shape, 0.2 % larger
 
 
 def test_full_against_opencv() -> None:
@@ -400,6 +422,9 @@ def test_unclipped_fisheye_reports_nothing() -> None:
 
 #: Every camera file of tests/data/formats with its number of cameras.
 FIXTURES = {
+    "camodocal/VINS-Mono_3dm_config.yaml": 1,
+    "camodocal/VINS-Mono_euroc_config.yaml": 1,
+    "camodocal/VINS-Mono_realsense_fisheye_config.yaml": 1,
     "colmap/5697526_NeRF-TensoRF_cameras.txt": 80,
     "colmap/plaxxma_Incremental-SfM_cameras.txt": 1,
     "colmap/vork_StatueOfLiberty_cameras.txt": 1,
@@ -427,12 +452,17 @@ FIXTURES = {
     "opencv/left_intrinsics.yml": 1,
     "opencv/stereo_intrinsics.yml": 2,
     "opensfm/berlin_reconstruction_cameras.excerpt.json": 1,
+    "orbslam/ORB_SLAM2_Monocular_TUM1.yaml": 1,
+    "orbslam/ORB_SLAM2_Stereo_EuRoC.yaml": 3,
+    "orbslam/ORB_SLAM3_Monocular_EuRoC_old.yaml": 1,
+    "orbslam/ORB_SLAM3_Stereo_TUM-VI.yaml": 2,
     "photomodeler/glimpse_tests_CalibrationReport.txt": 1,
     "pix4d/easyidp_maize_calibrated_camera_parameters_EXCERPT.txt": 1,
     "pix4d/easyidp_maize_pix4d_calibrated_internal_camera_parameters.cam": 1,
     "ros/aellaboudy_calibration-exercise_ost.yaml": 1,
     "ros/enomoto-yohei_2_calibrationdata_ost.yaml": 1,
     "ros/tui-abdul_lidar_cam_calib_ost.yaml": 1,
+    "ros/zengletian1491_rgbd_tm_camera_info.yaml": 1,
 }
 #: Files with more cameras are swept on four of them: the first, the last and the two whose
 #: fold lies nearest the frame (relative to the corner's radius), where the region is least
@@ -539,14 +569,102 @@ def test_other_sizes(size: tuple[int, int]) -> None:
         assert_full(cam, full)
 
 
+#: A fill value no pixel of the test image (values in [0, 1)) comes near: an output pixel
+#: that takes any weight from the border differs between this fill and 0 by that weight
+#: × 1e4, far past float32 round-off of values below 1.
+FAR_FILL = 1e4
+#: The old crop (the pixel-corner frame, now ``interpolation="nearest"``) remapped
+#: bilinearly: this many edge pixels of OpenCV's sample camera read past the frame, half
+#: fill at x = −0.5 (measured with FAR_FILL; the issue counted 178).
+OLD_CROP_BILINEAR_FILL_PIXELS = 179
+
+
+def fill_pixels(cam: ld.Camera, new: ld.Camera, interpolation: str) -> int:
+    """Pixels of the undistorted image (constant border) that take a share of the fill."""
+    img = np.random.default_rng(7).random((cam.height, cam.width), dtype=np.float32)
+    kw = {"interpolation": interpolation, "border": "constant"}
+    a = ld.undistort_image(img, cam, new, fill=0.0, **kw)
+    b = ld.undistort_image(img, cam, new, fill=FAR_FILL, **kw)
+    return int((a != b).sum())
+
+
+@pytest.mark.parametrize("interpolation", ["nearest", "bilinear", "bicubic", "lanczos3"])
+def test_crop_pixels_never_touch_the_fill(interpolation: str) -> None:
+    # fit="crop" means only valid pixels for the kernel that resamples it: every tap of
+    # every output pixel lies inside the frame, so a constant border never shows.
+    cam = opencv_camera()
+    assert (
+        fill_pixels(cam, ld.new_camera(cam, "crop", interpolation=interpolation), interpolation)
+        == 0
+    )
+    # The same through undistort_image's own "crop" (it fits for its interpolation).
+    img = np.random.default_rng(7).random((cam.height, cam.width), dtype=np.float32)
+    kw = {"interpolation": interpolation, "border": "constant"}
+    a = ld.undistort_image(img, cam, "crop", fill=0.0, **kw)
+    b = ld.undistort_image(img, cam, "crop", fill=FAR_FILL, **kw)
+    assert np.array_equal(a, b)
+
+
+#: Property examples for the crop's taps: each fits four crops of a small frame.
+TAP_EXAMPLES = 15
+
+
+def coefficient(lo: float, hi: float, digits: int) -> st.SearchStrategy[float]:
+    """A coefficient as calibrations state it, to ``digits`` decimals. (Subnormal-small
+    values such as k2 = 4e-292 are left out: the core's fold scan overflows there and
+    reports an invertible radius of 0 — a core issue of its own, not the crop's.)"""
+    return st.floats(lo, hi).map(lambda v: round(v, digits))
+
+
+@settings(max_examples=TAP_EXAMPLES)
+@given(
+    k1=coefficient(-0.45, 0.35, 4),
+    k2=coefficient(-0.1, 0.1, 4),
+    p=st.tuples(coefficient(-0.01, 0.01, 5), coefficient(-0.01, 0.01, 5)),
+    centre=st.tuples(st.floats(-4.0, 4.0), st.floats(-3.0, 3.0)),
+    centred=st.booleans(),
+)
+def test_crop_taps_hold_on_any_lens(k1, k2, p, centre, centred) -> None:
+    # Barrel or pincushion, decentred, off-centre principal point: no crop pixel of any
+    # kernel takes a share of the border.
+    cam = ld.Camera(
+        (80, 60),
+        70.0,
+        70.0,
+        39.5 + centre[0],
+        29.5 + centre[1],
+        model=ld.Brown(k=[k1, k2], p=list(p)),
+    )
+    for interpolation in TAP_INSET_PX:
+        new = ld.new_camera(
+            cam, "crop", center_principal_point=centred, interpolation=interpolation
+        )
+        assert fill_pixels(cam, new, interpolation) == 0, interpolation
+
+
+def test_the_pixel_corner_crop_touches_the_fill_when_bilinear() -> None:
+    # What the crop was before it held for the taps: the check above catches it.
+    cam = opencv_camera()
+    old = ld.new_camera(cam, "crop", interpolation="nearest")
+    assert fill_pixels(cam, old, "bilinear") == OLD_CROP_BILINEAR_FILL_PIXELS
+
+
 def test_pinhole_camera() -> None:
     # No distortion: the crop maps the frame's pixel-corner border onto the new image's
     # edge pixel centres — f × (W − 1)/W, as the wider axis binds with fx = fy (OpenCV's
     # alpha = 0, whose grid runs over the pixel centres, gives f) — and the full image the
     # border onto its own pixel-corner border (f, less the margin).
     cam = ld.Camera((640, 480), 500.0, 500.0, 319.5, 239.5)
-    crop = ld.new_camera(cam, "crop")
+    # A bilinear crop (the default) keeps its taps in the pixel centres 0 … W − 1: f, as
+    # OpenCV's alpha = 0; a nearest crop reads the outer half pixel too.
+    assert ld.new_camera(cam, "crop").fx == pytest.approx(500.0, rel=1e-5)
+    crop = ld.new_camera(cam, "crop", interpolation="nearest")
     assert crop.fx == pytest.approx(500 * 639 / 640, rel=1e-5)
+    # Bicubic and Lanczos-3 read 1 and 2 pixels further each side; the shorter axis
+    # binds: f × 479 / 477 and f × 479 / 475.
+    for interpolation, span in (("bicubic", 477), ("lanczos3", 475)):
+        crop = ld.new_camera(cam, "crop", interpolation=interpolation)
+        assert crop.fx == pytest.approx(500 * 479 / span, rel=1e-5)
     full, region = ld.new_camera(cam, "full", return_region=True)
     assert full.fx == pytest.approx(500.0, rel=1e-5)
     assert region.roi == (0, 0, 640, 480) and region.n_invalid_border == 0
@@ -576,6 +694,7 @@ def test_bad_arguments() -> None:
         {"size": "ab"},
         {"size": (1, 5)},  # a crop needs 2 × 2 pixels
         {"center_principal_point": "yes"},
+        {"interpolation": "cubic"},
     ):
         with pytest.raises(ValueError, match="new_camera"):
             ld.new_camera(cam, **kwargs)  # type: ignore[arg-type]

@@ -15,9 +15,11 @@ from lensdist.image.remap import BORDERS, INTERPOLATIONS
 
 ROOT = Path(__file__).resolve().parent.parent
 
-#: cv2.remap quantizes positions to 1/32 px (INTER_TAB_SIZE) and its weights to 1/1024
-#: (INTER_REMAP_COEF_SCALE) even with float maps; lensdist does neither. On 8-bit images
-#: the difference is at most one grey level (issue #11, point 6).
+#: cv2.remap and lensdist compute the kernels' weights and sums in different arithmetic
+#: (the order of the sums, OpenCV's fixed-point weights for 8-bit images) and round the
+#: result to the sample type; on 8-bit images the difference is at most one grey level
+#: (issue #11, point 6). (Positions are not rounded to 1/32 px with float maps: that is the
+#: fixed-point CV_16SC2 maps only, tests/test_opencv_remap_precision.py.)
 OPENCV_GREY_LEVELS = 1
 #: Analytic image: pixels of the ideal image farther than this from the frame's
 #: undistorted border are compared (their taps all lie inside the distorted frame).
@@ -67,7 +69,7 @@ def test_smooth_kernels_within_a_grey_level_of_opencv(interpolation: str, channe
     got = ld.remap(img, m, interpolation, cubic_a=-0.75)
     diff = np.abs(got.astype(int) - want.astype(int))
     assert diff.max() <= OPENCV_GREY_LEVELS
-    # Nearly every pixel is identical: the 1/32 px rounding moves few across a level.
+    # Nearly every pixel is identical: the arithmetic's last bits move few across a level.
     assert (diff > 0).mean() < 0.01
 
 

@@ -29,11 +29,12 @@ from .fit import FitResult, fit
 from .formats import FormatError, NotRepresentable
 from .formats._io import CameraConversion, FormatInfo, convert, formats, read, read_all, write
 from .formats.colmap import colmap_image_cameras, read_colmap_images
-from .formats.lensfun import lensfun_camera
+from .formats.lensfun import lensfun_camera, lensfun_find_camera, lensfun_find_lens, lensfun_lenses
 from .frame import Frame
 from .image import MapInfo, distort_image, distort_map, remap, undistort_image, undistort_map
 from .image.batch import BatchResult, distort_images, undistort_images
 from .image.files import ImageFileError, ImageMeta, read_image, write_image
+from .image.lensfun_photos import LensfunChoice, LensfunPhotos, lensfun_photo_camera
 from .image.new_camera import ValidRegion, new_camera
 from .info import PointInfo, Status
 from .inverse_fit import InverseReport, fit_inverse, inverse_report, series_inverse
@@ -79,6 +80,8 @@ __all__ = [
     "ImageMeta",
     "IntPolynomial",
     "InverseReport",
+    "LensfunChoice",
+    "LensfunPhotos",
     "MapInfo",
     "Model",
     "ModelInfo",
@@ -111,6 +114,10 @@ __all__ = [
     "inverse_series",
     "inverse_series_symbolic",
     "lensfun_camera",
+    "lensfun_find_camera",
+    "lensfun_find_lens",
+    "lensfun_lenses",
+    "lensfun_photo_camera",
     "model",
     "models",
     "new_camera",

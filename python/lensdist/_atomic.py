@@ -4,16 +4,48 @@ Each output goes to a temporary file in the target's directory (so the final ren
 on one file system and is atomic), is flushed and fsynced, and only then replaces the
 target with ``os.replace``. On any error, a full disk or an interrupt included, the
 temporary file is removed and a previous file of that name is left byte for byte as it was.
+
+A process killed in the middle (SIGKILL, a power cut) cannot remove its temporary file,
+``.NAME.XXXXXXXX.tmpSUFFIX`` beside the target (``tempfile.mkstemp``'s eight random
+characters): the next write of the same target removes it. Only names of exactly that
+pattern for that target, regular files, are candidates, and only those no live writer
+holds: a writer keeps its temporary file open under an exclusive ``flock`` until the
+rename, and a candidate whose lock cannot be taken is left alone, so two processes writing
+one target never remove each other's file. (Without ``fcntl``, on Windows, a file another
+process has open cannot be removed anyway; the removal is tried and a refusal ignored. On
+a file system without ``flock``, nothing is removed.)
 """
 
 from __future__ import annotations
 
 import os
+import re
 import stat
 import tempfile
+import threading
+import time
 from collections.abc import Iterator
 from contextlib import contextmanager, suppress
 from typing import IO, Any
+
+try:
+    import fcntl
+except ImportError:  # Windows
+    fcntl = None  # type: ignore[assignment]
+
+#: tempfile.mkstemp's random part: eight characters of this alphabet
+#: (``tempfile._RandomNameSequence``).
+RANDOM_PART = "[a-z0-9_]{8}"
+#: A folder's temporary-looking names are listed once per this many seconds per process,
+#: not once per file written: a batch writing thousands of files into one folder would
+#: otherwise list it thousands of times. A killed run's leftovers predate the listing.
+LISTING_SECONDS = 10.0
+#: How often a new temporary file is made when a cleaner in another process removed the
+#: previous one between its creation and its lock (a window of microseconds).
+CREATE_TRIES = 5
+
+_listings: dict[str, tuple[float, list[str]]] = {}
+_listings_lock = threading.Lock()
 
 
 class OutputError(OSError):
@@ -63,6 +95,97 @@ def _fsync_dir(parent: str) -> None:
             os.close(fd)
 
 
+def temporary_name_pattern(name: str, suffix: str) -> re.Pattern[str]:
+    """The names :func:`atomic_path` gives its temporary files for a target called
+    ``name`` (in the same folder) with ``suffix``."""
+    return re.compile(rf"\.{re.escape(name)}\.{RANDOM_PART}\.tmp{re.escape(suffix)}")
+
+
+def _temporary_looking(parent: str) -> list[str]:
+    """The names in ``parent`` that could be temporary files (cached, see
+    :data:`LISTING_SECONDS`)."""
+    now = time.monotonic()
+    with _listings_lock:
+        got = _listings.get(parent)
+    if got is not None and now - got[0] < LISTING_SECONDS:
+        return got[1]
+    try:
+        with os.scandir(parent) as it:
+            names = [e.name for e in it if e.name.startswith(".") and ".tmp" in e.name]
+    except OSError:
+        names = []
+    with _listings_lock:
+        _listings[parent] = (now, names)
+    return names
+
+
+def _remove_if_abandoned(path: str) -> bool:
+    """Removes the regular file ``path`` unless a live writer holds it (its lock)."""
+    try:
+        if not stat.S_ISREG(os.lstat(path).st_mode):
+            return False  # a link, a folder, a pipe: never ours
+        if fcntl is None:
+            os.unlink(path)  # refused while another process has it open
+            return True
+        fd = os.open(path, os.O_RDONLY | getattr(os, "O_NOFOLLOW", 0) | os.O_NONBLOCK)
+    except OSError:
+        return False
+    try:
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            return False  # a live writer's (or no flock here: then nothing is removed)
+        st = os.fstat(fd)
+        try:
+            now = os.lstat(path)
+        except OSError:
+            return False
+        if (now.st_dev, now.st_ino) != (st.st_dev, st.st_ino):
+            return False  # replaced meanwhile
+        os.unlink(path)
+        return True
+    except OSError:
+        return False
+    finally:
+        os.close(fd)
+
+
+def remove_stale_temporaries(parent: str, name: str, suffix: str) -> list[str]:
+    """Removes the temporary files that killed writes of ``parent/name`` left (the
+    module docstring says which); returns their paths."""
+    pattern = temporary_name_pattern(name, suffix)
+    removed = []
+    for n in _temporary_looking(parent):
+        if pattern.fullmatch(n):
+            p = os.path.join(parent, n)
+            if _remove_if_abandoned(p):
+                removed.append(p)
+    return removed
+
+
+def _new_temporary(path: str, parent: str, name: str, suffix: str) -> tuple[int, str]:
+    """A new temporary file for ``path``, open and locked (see the module docstring)."""
+    for _ in range(CREATE_TRIES):
+        try:
+            fd, tmp = tempfile.mkstemp(dir=parent, prefix=f".{name}.", suffix=f".tmp{suffix}")
+        except OSError as e:
+            raise OutputError(f"cannot write {path}: {e.strerror or e}") from e
+        if fcntl is None:
+            os.close(fd)
+            return -1, tmp
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            os.close(fd)  # a cleaner took it before this lock and removes it: make another
+            continue
+        except OSError:
+            return fd, tmp  # a file system without flock: written unguarded, never removed
+        if os.fstat(fd).st_nlink > 0:
+            return fd, tmp
+        os.close(fd)  # removed by a cleaner before this lock: make another
+    raise OutputError(f"cannot write {path}: its temporary files keep disappearing")
+
+
 @contextmanager
 def atomic_path(path: str, default_suffix: str = "") -> Iterator[str]:
     """A temporary path in ``path``'s directory for writers that take a file name; it
@@ -75,11 +198,8 @@ def atomic_path(path: str, default_suffix: str = "") -> Iterator[str]:
         return
     parent, name = os.path.split(target)
     suffix = os.path.splitext(name)[1] or default_suffix
-    try:
-        fd, tmp = tempfile.mkstemp(dir=parent, prefix=f".{name}.", suffix=f".tmp{suffix}")
-    except OSError as e:
-        raise OutputError(f"cannot write {path}: {e.strerror or e}") from e
-    os.close(fd)
+    remove_stale_temporaries(parent, name, suffix)
+    lock, tmp = _new_temporary(path, parent, name, suffix)
     try:
         try:
             yield tmp
@@ -98,6 +218,9 @@ def atomic_path(path: str, default_suffix: str = "") -> Iterator[str]:
         with suppress(OSError):
             os.unlink(tmp)
         raise
+    finally:
+        if lock >= 0:
+            os.close(lock)  # after the rename: the lock guards the file until then
     _fsync_dir(parent)
 
 

@@ -18,15 +18,11 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .brown import Brown
-from .fit import _solve, one_blas_thread
+from .fit import _solve, lawson, one_blas_thread
 from .frame import Frame
 from .series import inverse_series, series_convergence_radius
 
 __all__ = ["InverseReport", "fit_inverse", "inverse_report", "series_inverse"]
-
-#: Lawson reweighting passes for the minimax fit with decentering; each costs one
-#: weighted least-squares solve and the max error settles within a few tens of passes.
-LAWSON_PASSES = 60
 
 #: Radii sampled for the radial minimax fit; Chebyshev-spaced so the ends, where the error
 #: peaks, are dense.
@@ -342,7 +338,7 @@ def _fit_inverse(
         a, y = _to_image(m.jacobian(target), a, y)
     c = _solve(a, y)
     if criterion == "minimax":
-        c = _minimax_radial(m, frame, n_coeffs, rho) if radial else _lawson(m, a, y, c, len(pts))
+        c = _minimax_radial(m, frame, n_coeffs, rho) if radial else lawson(a, y, c, len(pts))
     k, p = _unscale(c, n_coeffs, n_p, rho)
     inverse = Brown(k=k, p=p, direction=_opposite(m.direction))
     return inverse, inverse_report(m, inverse, frame, grid)
@@ -397,27 +393,3 @@ def _minimax_radial(m: Brown, frame: Frame, n_k: int, rho: float) -> NDArray[np.
         raise RuntimeError(f"fit_inverse: minimax linear program failed: {res.message}")
     out: NDArray[np.float64] = (c0 + scale * res.x[:n_k]) / norms
     return out
-
-
-def _lawson(
-    m: Brown, a: NDArray[np.float64], y: NDArray[np.float64], c0: NDArray[np.float64], n: int
-) -> NDArray[np.float64]:
-    """Lawson's algorithm: reweight each point by its error so the largest errors
-    dominate, keeping the solution with the smallest max error (never worse than the
-    least-squares start ``c0``)."""
-    r0 = a @ c0 - y
-    best, best_max = c0, float(np.hypot(r0[:n], r0[n:]).max())
-    w = np.full(n, 1.0 / n)
-    for _ in range(LAWSON_PASSES):
-        sw = np.sqrt(np.concatenate([w, w]))
-        c = _solve(a * sw[:, None], y * sw)
-        r = a @ c - y
-        e = np.hypot(r[:n], r[n:])
-        if e.max() < best_max:
-            best, best_max = c, float(e.max())
-        w = w * e
-        total = w.sum()
-        if total == 0 or not np.isfinite(total):
-            break
-        w /= total
-    return best

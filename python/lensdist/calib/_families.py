@@ -38,6 +38,33 @@ MAX_FIXED_COUNT = 16
 FOV_OMEGA_START = 0.1
 
 
+def wide_starts(name: str, layout: Mapping[str, int], direction: str) -> list[NDArray[np.float64]]:
+    """Further starts for a lens of wide field, tried after the neutral one (``calibrate``
+    keeps the start that fits best after a few steps), for the families that reach a
+    wide-angle lens from their neutral start only through a local minimum. Measured on 12
+    views through 120° lenses, 640 × 640:
+
+    - unified: ξ = 1, the parabolic mirror, inside the fisheye range (from ξ = 0, three of
+      four scenes of a ξ = 0.9 camera stopped, "converged", at ξ ≈ 0 and RMS 2.7–3.7 px).
+
+    (FOV as a correction model needs none: from ω = 0.1 it converges in ~15 steps. Brown
+    with a denominator has its own, ``calibrate._eucm_start``.) ``direction`` is the
+    calibration's: a start may depend on it.
+    """
+    out: list[NDArray[np.float64]] = []
+    if name == "unified":
+        t = start(name, layout)
+        t[0] = UNIFIED_XI_WIDE
+        out.append(t)
+    return out
+
+
+#: EUCM's α starts here (see ``start``).
+EUCM_ALPHA_START = 0.5
+#: The unified model's wide-angle start (see ``wide_starts``).
+UNIFIED_XI_WIDE = 1.0
+
+
 def default_layout(name: str) -> dict[str, int]:
     """The layout ``calibrate`` uses for ``name`` when none is given."""
     if name in DEFAULT_LAYOUTS:
@@ -72,8 +99,10 @@ def start(name: str, layout: Mapping[str, int]) -> NDArray[np.float64]:
     elif name == "fov":
         t[1] = FOV_OMEGA_START
     elif name == "eucm":
-        # α = 0 is the identity for any β; β = 0 too would be a stationary point (both
-        # columns of the Jacobian vanish), so β starts at 1.
+        # α = 0 is the identity for any β, so there β's column of the Jacobian vanishes
+        # and LM cannot leave it (measured on a 120° lens: RMS 8.75 px after one step);
+        # α = 1/2 is halfway to the unified sphere (β = 0 would zero both columns).
+        t[0] = EUCM_ALPHA_START
         t[1] = 1.0
     elif name in ("polynomial", "rational"):
         m = _poly_terms(layout)

@@ -121,7 +121,8 @@ def views(object_points: Any, image_points: Any) -> tuple[list[Array], list[Arra
                 f"view {v}: the points of image_points[{v}] are collinear "
                 "(the target seen edge-on?)"
             )
-        out_obj.append(o)
+        # The same array again for the same target: later steps judge its views at once.
+        out_obj.append(out_obj[-1] if seen else o)
     return out_obj, imgs
 
 
@@ -136,3 +137,34 @@ def image_size(size: Any) -> tuple[int, int]:
             f"image_size: expected two positive integers (width, height), got {size!r}"
         )
     return int(w), int(h)
+
+
+#: Image points this far (px) outside the frame's edges (−0.5 and W − 0.5) are outside it:
+#: a detector's corners are inside; a sub-pixel refinement may move an edge corner a
+#: fraction of a pixel.
+OUTSIDE_PX = 1.0
+
+
+def outside_image(imgs: list[Array], size: tuple[int, int]) -> list[str]:
+    """A warning when image points lie outside the ``size`` (width, height) frame —
+    typically W and H swapped, or points of another image size — naming the views."""
+    w, h = size
+    lo, hi = -0.5 - OUTSIDE_PX, np.array([w, h]) - 0.5 + OUTSIDE_PX
+    counts = [int(np.sum(np.any((i < lo) | (i > hi), axis=1))) for i in imgs]
+    bad = [(v, n) for v, n in enumerate(counts) if n]
+    if not bad:
+        return []
+    pts = np.concatenate(imgs)
+    bottom, top = pts.min(axis=0), pts.max(axis=0)
+    swapped = bool(np.all(bottom >= lo) and np.all(top <= np.array([h, w]) - 0.5 + OUTSIDE_PX))
+    shown = ", ".join(f"{v} ({n} of {len(imgs[v])})" for v, n in bad[:8])
+    return [
+        f"image points outside the {w} × {h} image (image_size is (width, height)) in views "
+        f"{shown}{', …' if len(bad) > 8 else ''}: u spans {bottom[0]:.1f} to {top[0]:.1f}, "
+        f"v {bottom[1]:.1f} to {top[1]:.1f}"
+        + (
+            f"; image_size ({h}, {w}) would hold them — are width and height swapped?"
+            if swapped
+            else ""
+        )
+    ]

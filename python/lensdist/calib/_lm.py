@@ -185,8 +185,10 @@ def solve(
             if small_step or small_gain or cost == 0.0:
                 return Result(state, cost, it, True, "converged", nrm, e)
         else:
-            if pred > 0 and jd2 <= STEP_PX**2 * m:
-                # The step is below what float64 resolves in the cost: at the minimum.
+            if pred > 0 and np.isfinite(cost_new) and jd2 <= STEP_PX**2 * m:
+                # The step is below what float64 resolves in the cost: at the minimum. (A
+                # step refused outright — a pole, a point behind the camera — tells
+                # nothing of the cost: λ grows instead.)
                 return Result(state, cost, it, True, "converged", nrm, e)
             lam *= nu
             nu *= 2.0

@@ -15,15 +15,16 @@ from numpy.typing import NDArray
 from ._projection import INTRINSICS
 from .calibrate import Calibration
 
-#: Per-image statuses.
-DETECTED, NOT_FOUND, UNREADABLE = "detected", "not found", "unreadable"
+#: Per-image statuses. "rejected": found, but the points are not a smooth image of the
+#: target (``_planarity``: a pattern taken for another, points out of order).
+DETECTED, NOT_FOUND, UNREADABLE, REJECTED = "detected", "not found", "unreadable", "rejected"
 
 
 @dataclass(frozen=True, eq=False)
 class ImageResult:
     """One input image: its ``status``, the detected ``points`` (None unless detected),
-    its ``size`` (w, h; None when unreadable) and, when unreadable, the one-line
-    ``error``."""
+    its ``size`` (w, h; None when unreadable) and, when unreadable or rejected, the
+    one-line ``error``."""
 
     path: str
     status: str
@@ -55,6 +56,8 @@ def image_lines(
             out.append(f"{r.path}: unreadable, skipped ({r.error})")
         elif r.status == NOT_FOUND:
             out.append(f"{r.path}: no {what} found, skipped")
+        elif r.status == REJECTED:
+            out.append(f"{r.path}: {what} found but rejected, skipped: {r.error}")
         else:
             assert r.points is not None
             line = f"{r.path}: {len(r.points)} points"
@@ -106,13 +109,17 @@ def summary_lines(
     lines.append(f"distortion ({cam.model.registry_name}, {cam.model.direction}, normalized):")
     for n, v in zip(cam.model.param_names, cam.model.params, strict=True):
         lines.append(_with_std(n, float(v), cal.std[n], ""))
+    lines.append(uncertainty_line(cal))
+    return lines
+
+
+def uncertainty_line(cal: Calibration) -> str:
+    """``projection uncertainty (1σ): 0.00183 px at the centre, up to 21.2 px at the
+    corners``: the report's line and the figure's title, the same figures."""
     mid, corner = uncertainty_summary(cal)
     # NaN: a corner has no undistorted position under the model (its fold or pole).
     at_corners = f"up to {corner:.3g} px" if math.isfinite(corner) else "undetermined"
-    lines.append(
-        f"projection uncertainty (1σ): {mid:.3g} px at the centre, {at_corners} at the corners"
-    )
-    return lines
+    return f"projection uncertainty (1σ): {mid:.3g} px at the centre, {at_corners} at the corners"
 
 
 def as_json(

@@ -14,7 +14,8 @@ from numpy.typing import NDArray
 
 from .._model import Model
 from ..camera import Camera
-from . import _families, _inputs, _lm, _projection, _uncertainty, _zhang
+from ..fit import one_blas_thread
+from . import _domain, _families, _inputs, _lm, _planarity, _projection, _uncertainty, _zhang
 from ._lm import Index, Mask
 from ._projection import INTRINSICS, Family
 from ._rotation import log_so3
@@ -38,6 +39,13 @@ OUTLIER_MIN_VIEWS = 3
 #: largest means a direction the data do not determine (float64 resolves ~1e-16; a
 #: well-posed calibration's smallest ratio is ~1e-6 to 1e-9).
 UNDETERMINED = 1e-12
+
+#: With several starts (``_families.wide_starts``), each runs this many LM steps before
+#: the best goes on: the wrong starts' costs are then 2–40× the right one's.
+START_STEPS = 8
+
+#: Radii sampled when fitting Brown's radial terms to an EUCM's profile (``_eucm_start``).
+RADIAL_SAMPLES = 64
 
 #: Zhang's system of views whose target planes are all parallel has rank 2 whatever the
 #: count (Zhang, Sec. 3.3); its third singular value over its first
@@ -134,14 +142,17 @@ def _same_layout(a: Mapping[str, int], b: Mapping[str, int]) -> bool:
 
 
 def _family(
-    model: str, layout: Mapping[str, int] | None, init: Camera | None
+    model: str, layout: Mapping[str, int] | None, init: Camera | None, direction: str | None = None
 ) -> tuple[Family, Array | None, list[str]]:
     """The family to calibrate, its parameters from ``init`` (``None``: the neutral start)
     and what to warn about."""
     if not isinstance(model, str):
         raise ValueError(f"model: expected a registry name or spec string, got {model!r}")
     name, spec_layout = parse_model(model) if ":" in model else (model, None)
-    direction = _families.check_family(name)
+    default = _families.check_family(name)
+    if direction is not None and direction not in ("distortion", "correction"):
+        raise ValueError(f"direction: expected 'distortion' or 'correction', got {direction!r}")
+    asked, direction = direction, default if direction is None else direction
     if layout is not None and spec_layout is not None:
         raise ValueError(f"model {model!r} gives a layout and so does layout={dict(layout)}")
     given = layout if layout is not None else spec_layout
@@ -158,6 +169,11 @@ def _family(
             raise ValueError(
                 f"init: its {name} model has layout {m.layout()}, but the calibration asks "
                 f"for {lay}"
+            )
+        if asked is not None and m.direction != asked:
+            raise ValueError(
+                f"init: its {name} model is a {m.direction} model, but direction="
+                f"{direction!r} was asked for"
             )
         lay, direction, theta0 = m.layout(), m.direction, m.params.copy()
     elif m is not None:
@@ -278,8 +294,11 @@ class _Problem:
         ends = np.cumsum(counts)
         self.bounds = [(int(lo), int(hi)) for lo, hi in zip(ends - counts, ends, strict=True)]
         self.threads = threads
+        #: Why the last evaluated parameters were refused (a pole or fold), for messages.
+        self.refused = ""
 
     def evaluate(self, st: _lm.State) -> tuple[Array, object]:
+        self.refused = ""
         try:
             m = self.fam.model(st.a[len(INTRINSICS) :])
         except ValueError:
@@ -289,6 +308,14 @@ class _Problem:
         )
         # A point behind the camera has no projection.
         uv[xc[:, 2] <= 0] = np.nan
+        if m.direction == "distortion":
+            # A pole or fold among the observed radii: the parameters are refused as a
+            # point behind the camera is (a correction family's exact inverse is NaN
+            # outside its invertible domain already).
+            why = _domain.violation(m, x[xc[:, 2] > 0], self.threads)
+            if why:
+                self.refused = why
+                return np.full_like(self.obs, np.nan), None
         return uv - self.obs, (m, xc, x, xd)
 
     def jacobian(self, st: _lm.State, cache: object) -> Array:
@@ -302,33 +329,70 @@ class _Problem:
         )
 
 
+def _reduced_jacobian(j: Array, free: Mask, bounds: list[tuple[int, int]]) -> Array:
+    """The Jacobian of the free camera parameters with each view's pose projected out:
+    per view, J_a − Q Qᵀ J_a with Q an orthonormal basis of its pose columns (QR).
+    (J_aᵀ J_a reduced this way is the Schur complement U − W V⁻¹ Wᵀ, without forming
+    it: the normal equations square the condition number, and on a rational model's
+    near-cancelling numerator and denominator that cancellation ate every digit — an
+    "equilibrated" eigenvalue of −0.33 measured, and every std NaN.) (2M, n_free)."""
+    ja = j[np.flatnonzero(free)]
+    jp = j[-6:]
+    out = np.empty((ja.shape[1] * 2, len(ja)))
+    for lo, hi in bounds:
+        a = ja[:, lo:hi].reshape(len(ja), -1).T
+        q = np.linalg.qr(jp[:, lo:hi].reshape(6, -1).T)[0]
+        out[2 * lo : 2 * hi] = a - q @ (q.T @ a)
+    return out
+
+
 def _covariance(
-    nrm: _lm.Normal | None, free: Mask, names: tuple[str, ...], dof: int, cost: float
+    jr: Array | None, free: Mask, names: tuple[str, ...], dof: int, cost: float
 ) -> tuple[Array, list[str]]:
-    """σ² S⁻¹ over the free parameters (S the reduced normal matrix of ``nrm``, the poses
-    marginalized), embedded in zeros for the fixed ones; and warnings for directions the
-    data do not determine."""
+    """σ² S⁻¹ over the free parameters (S = J_rᵀ J_r, ``jr`` the reduced Jacobian: the
+    poses marginalized), embedded in zeros for the fixed ones, from the SVD of the
+    column-equilibrated ``jr``; and warnings for directions the data do not determine and
+    for parameters whose variance is not finite."""
     cov = np.zeros((len(names), len(names)))
-    if not free.any() or nrm is None:
+    if not free.any() or jr is None:
         return cov, []  # everything held: only the poses were fitted
-    s, _, _ = _lm.schur(nrm, np.zeros(int(free.sum())), np.zeros((len(nrm.gp), 6)))
-    d = np.sqrt(np.maximum(np.diag(s), 1e-300))
-    eq = s / np.outer(d, d)
-    w, vec = np.linalg.eigh(eq)
-    warnings = []
     free_names = [n for n, f in zip(names, free, strict=True) if f]
-    if w[0] < UNDETERMINED * w[-1]:
-        v = vec[:, 0]
+    if not np.all(np.isfinite(jr)):
+        cov[np.ix_(free, free)] = np.nan
+        return cov, [
+            "the covariance is not determined (the Jacobian at the solution is not finite): "
+            "no std for " + ", ".join(free_names)
+        ]
+    d = np.linalg.norm(jr, axis=0)
+    d = np.where(d > 0, d, 1.0)
+    try:
+        _, sv, vt = np.linalg.svd(jr / d, full_matrices=False)
+    except np.linalg.LinAlgError as e:
+        cov[np.ix_(free, free)] = np.nan
+        return cov, [f"the covariance is not determined ({e}): no std for " + ", ".join(free_names)]
+    w = sv * sv  # the eigenvalues of the equilibrated S, largest first
+    warnings = []
+    if w[-1] < UNDETERMINED * w[0]:
+        v = vt[-1]
         involved = [free_names[i] for i in np.argsort(-np.abs(v)) if abs(v[i]) > 0.3]
         warnings.append(
             "the data do not determine a combination of "
             + ", ".join(involved)
-            + f" (eigenvalue ratio {w[0] / w[-1]:.1e}); fix one of them, or add views"
+            + f" (eigenvalue ratio {w[-1] / w[0]:.1e}); fix one of them, or add views"
         )
     sigma2 = 2.0 * cost / dof if dof > 0 else np.nan
-    inv = (vec / np.where(w > 0, w, np.nan)) @ vec.T
+    with np.errstate(divide="ignore", invalid="ignore"):
+        inv = (vt.T / np.where(w > 0, w, 0.0)) @ vt
     cov_free = sigma2 * inv / np.outer(d, d)
     cov[np.ix_(free, free)] = (cov_free + cov_free.T) / 2  # exactly symmetric
+    bad = [n for n, v in zip(free_names, np.diag(cov_free), strict=True) if not np.isfinite(v)]
+    if bad:
+        warnings.append(
+            "the covariance is not finite for " + ", ".join(bad) + ": their std is not "
+            "determined ("
+            + ("no residual degrees of freedom" if dof <= 0 else "a direction with no information")
+            + ")"
+        )
     return cov, warnings
 
 
@@ -342,6 +406,7 @@ def calibrate(
     skew: bool = True,
     init: Camera | None = None,
     *,
+    direction: str | None = None,
     threads: int | None = None,
 ) -> Calibration:
     """Calibrate a camera from views of a planar target.
@@ -353,15 +418,52 @@ def calibrate(
     ``"brown:k3p2"`` (:func:`parse_model`). ``fix``: parameters held at their start
     (``"fx"``, ``"fy"``, ``"skew"``, ``"cx"``, ``"cy"`` or the model's ``param_names``);
     ``skew=False`` holds the skew at 0; ``init``: an ``ld.Camera`` whose intrinsics and
-    distortion start LM instead of Zhang's closed form. See docs/calibration.md.
+    distortion start LM instead of Zhang's closed form; ``direction``: ``"distortion"`` or
+    ``"correction"`` (default: the family's, ``ld.registry()``) — e.g. the FOV camera of a
+    fisheye is ``model="fov", direction="correction"``. See docs/calibration.md.
     """
+    # BLAS on one thread: the matrices are small (≤ 10⁴ × 30), and on a busy 2-core
+    # machine OpenBLAS's threads made one 1404 × 9 SVD take 13 ms instead of 0.9 ms.
+    with one_blas_thread():
+        return _calibrate(
+            object_points,
+            image_points,
+            image_size,
+            model,
+            layout,
+            fix,
+            skew,
+            init,
+            direction=direction,
+            threads=threads,
+        )
+
+
+def _calibrate(
+    object_points: Any,
+    image_points: Any,
+    image_size: tuple[int, int],
+    model: str = "brown",
+    layout: Mapping[str, int] | None = None,
+    fix: Iterable[str] = (),
+    skew: bool = True,
+    init: Camera | None = None,
+    *,
+    direction: str | None = None,
+    threads: int | None = None,
+) -> Calibration:
+    """The body of :func:`calibrate`."""
     size = _inputs.image_size(image_size)
     objs, imgs = _inputs.views(object_points, image_points)
+    for v, why in _planarity.Checker().problems(objs, imgs):
+        raise ValueError(f"view {v}: {why}; fix or remove this view")
+    outside = _inputs.outside_image(imgs, size)
     if init is not None and not isinstance(init, Camera):
         raise ValueError(f"init: expected an ld.Camera, got {type(init).__name__}")
     if init is not None and init.units != "normalized":
         init = init.with_units("normalized")
-    fam, theta0, warnings = _family(model, layout, init)
+    fam, theta0, warnings = _family(model, layout, init, direction)
+    warnings += outside
     theta_start = _families.start(fam.name, fam.layout)
     names = INTRINSICS + fam.model(theta_start).param_names
     free = _fixed(fix, names, _families.gauge(fam.name, fam.layout), skew)
@@ -393,10 +495,23 @@ def calibrate(
         rs, ts = np.array([p[0] for p in poses]), np.array([p[1] for p in poses])
     else:
         rs, ts = _init_poses(k, fam.model(theta), objs, imgs)
-    st = _lm.State(a0, rs, ts)
-    res = _lm.solve(prob.evaluate, prob.jacobian, st, free, prob.starts, MAX_ITERATIONS)
+    starts = [_lm.State(a0, rs, ts)]
+    if init is None:
+        held = ~free[len(INTRINSICS) :]
+        for t in _families.wide_starts(fam.name, fam.layout, fam.direction):
+            t[held] = theta[held]  # a held parameter stays at its start
+            try:
+                r2, t2 = _init_poses(k, fam.model(t), objs, imgs)
+            except ValueError:
+                continue  # the start has no undistorted position for a view's points
+            starts.append(_lm.State(np.concatenate([a0[: len(INTRINSICS)], t]), r2, t2))
+        if fam.name == "brown" and fam.layout.get("d", 0) and fam.layout.get("k", 0):
+            eucm = _eucm_start(objs, imgs, size, skew, free, fam, theta)
+            if eucm is not None:
+                starts.append(eucm)
+    res = _best_start(prob, starts, free)
     if not np.isfinite(res.cost):
-        raise ValueError(f"calibrate: {res.reason} (is the starting camera right?)")
+        raise ValueError(_no_start_message(prob, starts[0], init is not None))
     if not res.converged:
         warnings.append(f"Levenberg–Marquardt: {res.reason}")
     st = res.state
@@ -405,7 +520,15 @@ def calibrate(
     sq = np.sum(resid * resid, axis=1)
     objective = float(np.sum(sq))
     per_view = np.sqrt(np.add.reduceat(sq, prob.starts) / np.diff([*prob.starts, m_points]))
-    cov, w = _covariance(res.normal, free, names, 2 * m_points - n_free, res.cost)
+    # The covariance from the Jacobian at the solution itself (one more evaluation).
+    _, cache = prob.evaluate(st)
+    if cache is not None and fam.direction == "distortion":
+        assert isinstance(cache, tuple)
+        edge = _domain.at_edge(cache[0], cache[2])
+        if edge:
+            warnings.append(edge)
+    jr = None if cache is None else _reduced_jacobian(prob.jacobian(st, cache), free, prob.bounds)
+    cov, w = _covariance(jr, free, names, 2 * m_points - n_free, res.cost)
     warnings += w
     outliers = _outliers(per_view)
     if outliers:
@@ -439,6 +562,100 @@ def calibrate(
         param_names=names,
         covariance=cov,
         std={n: float(np.sqrt(cov[i, i])) for i, n in enumerate(names)},
+    )
+
+
+def _eucm_start(
+    objs: list[Array],
+    imgs: list[Array],
+    size: tuple[int, int],
+    skew: bool,
+    free: Mask,
+    fam: Family,
+    theta: Array,
+) -> _lm.State | None:
+    """A start for Brown with a denominator on a wide-angle lens: K and the poses of an
+    EUCM calibration (two parameters that cannot fold for α ∈ [0, 1], β > 0, from α = 1/2:
+    it converges in ~8 steps on a 120° lens), and the radial terms fitted to the EUCM's
+    radial profile g(s) = x_d / x over the observed radii: k·s − g(s) d·s = g(s) − 1, linear
+    least squares (N(s) = g(s) D(s)). From the identity and Zhang's K, LM bends the
+    numerator into a fold at the outermost points and stops there (RMS 1.6–4.7 px against
+    OpenCV's 0.20 on 12 views of a 120° lens). ``None`` when the EUCM fit fails or the
+    fitted terms have a pole or fold among the observed radii."""
+    fix = [n for n, f in zip(INTRINSICS, free[: len(INTRINSICS)], strict=True) if not f]
+    try:
+        pre = calibrate(objs, imgs, size, model="eucm", fix=fix, skew=skew)
+    except ValueError:
+        return None
+    cam = pre.camera
+    assert cam.model is not None
+    rs = np.array([p.R for p in pre.poses])
+    ts = np.array([p.t for p in pre.poses])
+    r_max = max(
+        float(np.hypot(*((o @ r.T + t)[:, :2] / (o @ r.T + t)[:, 2:]).T).max())
+        for o, r, t in zip(objs, rs, ts, strict=True)
+    )
+    s = np.linspace(0.0, r_max, RADIAL_SAMPLES)[1:] ** 2
+    g = cam.model.distort(np.column_stack([np.sqrt(s), np.zeros_like(s)]))[:, 0] / np.sqrt(s)
+    nk, nd = fam.layout["k"], fam.layout["d"]
+    a = np.column_stack([s ** (i + 1) for i in range(nk)] + [-g * s ** (i + 1) for i in range(nd)])
+    t = theta.copy()
+    held_t = ~free[len(INTRINSICS) :]
+    sol = np.linalg.lstsq(a / s[:, None], (g - 1) / s, rcond=None)[0]
+    t[: nk + nd] = sol
+    t[held_t] = theta[held_t]
+    m = fam.model(t)
+    x = np.concatenate(
+        [
+            (o @ r.T + tt)[:, :2] / (o @ r.T + tt)[:, 2:]
+            for o, r, tt in zip(objs, rs, ts, strict=True)
+        ]
+    )
+    if _domain.violation(m, x):
+        return None
+    a5 = np.array([cam.fx, cam.fy, cam.skew, cam.cx, cam.cy])
+    return _lm.State(np.concatenate([a5, t]), rs, ts)
+
+
+def _best_start(prob: _Problem, starts: list[_lm.State], free: Mask) -> _lm.Result:
+    """LM from the best of ``starts``: each runs START_STEPS Jacobians, the lowest cost goes
+    on to convergence (its iterations counted with the ones before). One start: plain LM."""
+    run = lambda st, n: _lm.solve(  # noqa: E731
+        prob.evaluate, prob.jacobian, st, free, prob.starts, n
+    )
+    if len(starts) == 1:
+        return run(starts[0], MAX_ITERATIONS)
+    tried = [run(st, START_STEPS) for st in starts]
+    # The first start wins ties: the neutral one, whose results the docs quote.
+    best = min(range(len(tried)), key=lambda i: (tried[i].cost, i))
+    first = tried[best]
+    if first.converged or not np.isfinite(first.cost):
+        return first
+    rest = run(first.state, MAX_ITERATIONS - first.iterations)
+    return _lm.Result(
+        rest.state,
+        rest.cost,
+        first.iterations + rest.iterations,
+        rest.converged,
+        rest.reason,
+        rest.normal,
+        rest.residuals,
+    )
+
+
+def _no_start_message(prob: _Problem, st: _lm.State, given: bool) -> str:
+    """Why LM could not start, naming the views whose points have no projection."""
+    e, _ = prob.evaluate(st)
+    if prob.refused:
+        return f"calibrate: the starting distortion is refused: {prob.refused}"
+    bad = np.flatnonzero(~np.all(np.isfinite(e), axis=1))
+    views = sorted({int(v) for v in prob.view_of[bad]})
+    start = "init=" if given else "Zhang's start"
+    shown = ", ".join(map(str, views[:8])) + (", …" if len(views) > 8 else "")
+    return (
+        f"calibrate: under {start}, {len(bad)} points of views [{shown}] have no projection "
+        "(behind the camera or outside the model's domain); check those views' points "
+        "against their target points"
     )
 
 

@@ -185,10 +185,8 @@ def _gray(image: Any, what: str) -> tuple[NDArray[np.uint8], NDArray[Any], tuple
     cv2 = _cv2()
     source = ""
     if isinstance(image, str | os.PathLike):
-        from ..image.files import read_image
-
         source = os.fspath(image)
-        image, _ = read_image(image)
+        image = read_target_image(source)
     if not isinstance(image, np.ndarray):
         raise ValueError(f"{what}: expected an image array or a path, got {type(image).__name__}")
     if image.dtype not in (np.uint8, np.uint16, np.float32, np.float64):
@@ -223,6 +221,61 @@ def _gray(image: Any, what: str) -> tuple[NDArray[np.uint8], NDArray[Any], tuple
     scale = 255.0 / (hi - lo) if hi > lo else 0.0
     gray8 = np.clip(np.rint((gray.astype(np.float32) - lo) * scale), 0, 255).astype(np.uint8)
     return gray8, gray.astype(np.float32), (w, h), source
+
+
+#: The first bytes of the formats read for detection only (Zhang's own calibration images
+#: are GIFs; BMP is what many capture tools save): read through Pillow, as 8-bit gray or
+#: RGB. lensdist's image I/O (``read_image``) is JPEG, PNG and TIFF, which it also writes.
+EXTRA_FORMATS = {b"GIF87a": "GIF", b"GIF89a": "GIF", b"BM": "BMP"}
+#: File endings of those formats, for folders given to ``lensdist calibrate``.
+EXTRA_EXTENSIONS = (".gif", ".bmp")
+
+
+def read_target_image(path: str) -> NDArray[Any]:
+    """The pixels of an image file for detection: JPEG, PNG, TIFF through
+    :func:`lensdist.read_image`; GIF (its only frame) and BMP through Pillow. Anything else
+    is an ``ImageFileError`` naming the file."""
+    from ..image.files import ImageFileError, read_image
+
+    try:
+        with open(path, "rb") as f:
+            head = f.read(6)
+    except OSError:
+        head = b""  # read_image names the file and the reason
+    fmt = next((v for k, v in EXTRA_FORMATS.items() if head.startswith(k)), None)
+    if fmt is None:
+        try:
+            return read_image(path)[0]
+        except ImageFileError as e:
+            if "not a JPEG, PNG or TIFF file" in str(e):
+                raise ImageFileError(path, "not a JPEG, PNG, TIFF, GIF or BMP file") from None
+            raise
+    from PIL import Image, UnidentifiedImageError
+
+    try:
+        with Image.open(path) as im:
+            frames = getattr(im, "n_frames", 1)
+            if frames != 1:
+                raise ImageFileError(path, f"an animated {fmt} of {frames} frames, not one image")
+            im.load()
+            grey = im.mode in ("1", "L", "LA") or (im.mode in ("P", "PA") and _grey_palette(im))
+            out = np.asarray(im.convert("L" if grey else "RGB"))
+    except ImageFileError:
+        raise
+    except (OSError, UnidentifiedImageError, ValueError) as e:
+        raise ImageFileError(path, f"cannot read this {fmt} file: {e}") from None
+    return np.ascontiguousarray(out)
+
+
+def _grey_palette(im: Any) -> bool:
+    """Whether a palette image's colours are all grey (Zhang's GIFs: an 8-bit grey ramp)."""
+    if im.palette is None:
+        return False
+    pal = np.frombuffer(im.palette.tobytes(), np.uint8)
+    if len(pal) % 3:
+        return False
+    pal = pal.reshape(-1, 3)
+    return bool(np.all(pal[:, 0] == pal[:, 1]) and np.all(pal[:, 1] == pal[:, 2]))
 
 
 def _missing(pattern: tuple[int, int], size: tuple[int, int], kind: str, source: str) -> Detection:

@@ -16,7 +16,7 @@ from typing import Any, NoReturn
 from .. import __version__
 from .._atomic import OutputError
 from . import calibrate, convert, formats, info, invert, points, study, undistort_images
-from ._common import CliError, flush_stdout, say
+from ._common import CliError, cli_words, flush_stdout, say
 
 #: The command modules in the order ``lensdist --help`` lists them.
 MODULES: tuple[ModuleType, ...] = (
@@ -91,10 +91,11 @@ def _run(a: argparse.Namespace) -> int:
 def main(argv: Sequence[str] | None = None) -> int:
     """Runs one command; every failure is one line on stderr and exit status 2 (3 for
     ``--strict`` with failed points, 130 for an interrupt), never a traceback."""
-    command = "lensdist"
+    command = name = "lensdist"
     try:
         a = build_parser().parse_args(argv)
-        command = f"lensdist {a.command}"
+        name = a.command
+        command = f"lensdist {name}"
         return _run(a)
     except BrokenPipeError:
         # The reader went away (lensdist ... | head): stop quietly. Point stdout at devnull
@@ -109,7 +110,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     except Exception as e:
         if os.environ.get("LENSDIST_TRACEBACK"):
             raise
-        say(f"{command}: error: {_message(e)}")
+        # The library's messages name its keywords; here they name this command's flags.
+        say(f"{command}: error: {cli_words(name, _message(e))}")
         return 2
 
 

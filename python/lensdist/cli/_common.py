@@ -6,6 +6,7 @@ from __future__ import annotations
 import argparse
 import contextlib
 import math
+import re
 import sys
 from collections.abc import Sequence
 
@@ -28,6 +29,51 @@ def say(line: str) -> None:
     if sys.stderr is not None:
         with contextlib.suppress(OSError, ValueError):
             print(line.replace("\n", " "), file=sys.stderr, flush=True)
+
+
+#: The library's messages name its keywords (``overwrite=True``, ``format=``); on the
+#: command line they are flags. Each keyword's flag, per command where they differ (a
+#: command without an entry keeps the keyword: it has no such flag).
+KEYWORD_FLAGS: dict[str, dict[str, str]] = {
+    "overwrite=True": {"undistort-images": "--overwrite", "distort-images": "--overwrite"},
+    "camera_format=": {"undistort-images": "--camera-format", "distort-images": "--camera-format"},
+    "format=": {
+        "info": "--format",
+        "undistort-points": "--camera-format",
+        "distort-points": "--camera-format",
+        "invert": "--camera-format",
+        "convert": "--from",
+        "calibrate": "--format",
+    },
+    "image_size=(W, H)": dict.fromkeys(
+        ("info", "convert", "undistort-points", "distort-points", "invert"), "--image-size W H"
+    ),
+    "image_size=": dict.fromkeys(
+        ("info", "convert", "undistort-points", "distort-points", "invert"), "--image-size"
+    ),
+    "crop_factor=": dict.fromkeys(
+        ("info", "convert", "undistort-images", "distort-images"), "--crop"
+    ),
+    "maker=": dict.fromkeys(("info", "convert"), "--maker"),
+    # No flag gives calibrate a starting camera: say where the keyword is.
+    "or give init=": {"calibrate": "or start from a camera in Python (ld.calibrate, init=)"},
+}
+#: A Python call that a message suggests for a keyword: on the command line, its flag.
+_CALL = re.compile(r"read it with lensdist[\w.]*\(path, (image_size=\(W, H\))\)")
+_KEYWORDS = re.compile(
+    r"(?<![\w.-])("
+    + "|".join(re.escape(k) for k in sorted(KEYWORD_FLAGS, key=len)[::-1])
+    # A message that names both ("format= in Python; --format on the command line").
+    + r")(?! in Python)"
+)
+
+
+def cli_words(command: str, text: str) -> str:
+    """``text`` with the library's keywords replaced by ``command``'s flags
+    (``KEYWORD_FLAGS``): "use overwrite=True" → "use --overwrite"."""
+    if command in KEYWORD_FLAGS["image_size=(W, H)"]:
+        text = _CALL.sub(r"give \1", text)
+    return _KEYWORDS.sub(lambda m: KEYWORD_FLAGS[m.group(1)].get(command, m.group(1)), text)
 
 
 def flush_stdout() -> None:

@@ -23,10 +23,12 @@ from typing import Any
 import numpy as np
 
 from ..calib import _families
+from ..calib._planarity import Checker
 from ..calib._projection import INTRINSICS, Family
 from ..calib._report import (
     DETECTED,
     NOT_FOUND,
+    REJECTED,
     UNREADABLE,
     ImageResult,
     as_json,
@@ -35,11 +37,18 @@ from ..calib._report import (
     views,
 )
 from ..calib.calibrate import calibrate, parse_model
-from ..calib.detect import Detection, detect_chessboard, detect_circles, target_points
+from ..calib.detect import (
+    EXTRA_EXTENSIONS,
+    Detection,
+    detect_chessboard,
+    detect_circles,
+    target_points,
+)
 from ..camera import Camera
 from ..formats import NotRepresentable, get
 from ..formats._io import dumps, format_for_path, write
-from ..image.batch import image_paths, one_line
+from ..image.batch import one_line
+from ..image.files import IMAGE_EXTENSIONS
 from ._common import CliError, say
 
 #: Fewer views than this is refused: Zhang's closed form needs 3 views for a camera with
@@ -155,8 +164,8 @@ def add_parser(sub: Any) -> None:
         "images",
         nargs="+",
         metavar="IMAGE",
-        help="JPEG, PNG or TIFF files, folders (their such files, sorted) or quoted glob "
-        "patterns ('shots/left*.jpg'); one camera, so one image size",
+        help="JPEG, PNG, TIFF, GIF or BMP files, folders (their such files, sorted) or "
+        "quoted glob patterns ('shots/left*.jpg'); one camera, so one image size",
     )
     t = p.add_mutually_exclusive_group(required=True)
     t.add_argument(
@@ -187,6 +196,12 @@ def add_parser(sub: Any) -> None:
         metavar="SPEC",
         help="the distortion model: a registry name with an optional layout, e.g. "
         "brown:k3p2 (OpenCV's 5 coefficients, the default), brown:k6p2, kannala_brandt, ma9",
+    )
+    p.add_argument(
+        "--direction",
+        choices=("distortion", "correction"),
+        help="the model's direction (default: the family's, see lensdist models): e.g. "
+        "--model fov --direction correction is the FOV camera of a fisheye",
     )
     p.add_argument(
         "--skew",
@@ -290,6 +305,18 @@ def _output_format(a: argparse.Namespace, spec: str, fam: Family, fixed: list[st
     return f.name
 
 
+def _folder(path: str) -> list[str]:
+    """A folder's images (JPEG, PNG, TIFF, GIF, BMP), sorted, hidden files left out."""
+    endings = (*IMAGE_EXTENSIONS, *EXTRA_EXTENSIONS)
+    return [
+        os.path.join(path, n)
+        for n in sorted(os.listdir(path))
+        if not n.startswith(".")
+        and os.path.splitext(n)[1].lower() in endings
+        and os.path.isfile(os.path.join(path, n))
+    ]
+
+
 def _inputs(items: list[str]) -> list[str]:
     """Files as given, folders as their images, patterns the shell did not expand as
     their matches; each once, in order."""
@@ -299,11 +326,11 @@ def _inputs(items: list[str]) -> list[str]:
             hits = sorted(glob.glob(item))
             if not hits:
                 raise CliError(f"{item}: no file matches")
-            out.extend(image_paths(hits))
+            out.extend(x for h in hits for x in (_folder(h) if os.path.isdir(h) else [h]))
         elif os.path.isdir(item):
-            found = image_paths(item)
+            found = _folder(item)
             if not found:
-                raise CliError(f"{item}: a folder with no JPEG, PNG or TIFF files")
+                raise CliError(f"{item}: a folder with no JPEG, PNG, TIFF, GIF or BMP files")
             out.extend(found)
         elif os.path.exists(item):
             out.append(item)
@@ -353,6 +380,19 @@ def _detect_all(target: Target, paths: list[str], jobs: int, progress: bool) -> 
         bar.close()
 
 
+def _check_planes(images: list[ImageResult], obj: np.ndarray) -> list[ImageResult]:
+    """Each detection that is not a smooth image of the target rejected, with the reason
+    (ld.calibrate would refuse the whole calibration for it)."""
+    check = Checker()
+    out = []
+    for r in images:
+        why = (
+            "" if r.status != DETECTED or r.points is None else check.problem(obj[:, :2], r.points)
+        )
+        out.append(ImageResult(r.path, REJECTED, size=r.size, error=why) if why else r)
+    return out
+
+
 def _one_size(images: list[ImageResult]) -> tuple[int, int]:
     sizes = {r.size: r.path for r in images if r.status == DETECTED and r.size is not None}
     if len(sizes) > 1:
@@ -368,6 +408,8 @@ def _one_size(images: list[ImageResult]) -> tuple[int, int]:
 
 def run(a: argparse.Namespace) -> int:
     spec, fam = a.model if isinstance(a.model, tuple) else model_arg(a.model)
+    if a.direction is not None:
+        fam = Family(fam.name, fam.layout, a.direction)
     target = _target(a)
     fixed = _fixed(a, fam)
     fmt = _output_format(a, spec, fam, fixed)
@@ -379,19 +421,29 @@ def run(a: argparse.Namespace) -> int:
     progress = not a.no_progress and sys.stderr is not None and sys.stderr.isatty()
     jobs = a.jobs or min(4, os.cpu_count() or 1)
     images = _detect_all(target, paths, jobs, progress)
+    obj = target_points(target.pattern, target.spacing_mm, target.kind)
+    images = _check_planes(images, obj)
     idx = views(images)
     if len(idx) < a.min_views:
-        skipped = [r.path for r in images if r.status != DETECTED][:5]
+        skipped = [r.path for r in images if r.status not in (DETECTED, REJECTED)][:5]
+        rejected = [r for r in images if r.status == REJECTED]
         raise CliError(
             f"only {len(idx)} of {len(images)} images show the {target.what} "
             f"(need {a.min_views}; --min-views)"
             + (f"; not found or unreadable: {', '.join(skipped)}" if skipped else "")
+            + (
+                f"; rejected: {rejected[0].path} ({rejected[0].error})"
+                + (f" and {len(rejected) - 1} more" if len(rejected) > 1 else "")
+                if rejected
+                else ""
+            )
         )
     size = _one_size(images)
-    obj = target_points(target.pattern, target.spacing_mm, target.kind)
     pts = [images[i].points for i in idx]
     try:
-        cal = calibrate([obj] * len(idx), pts, size, model=spec, fix=fixed, skew=a.skew)
+        cal = calibrate(
+            [obj] * len(idx), pts, size, model=spec, fix=fixed, skew=a.skew, direction=a.direction
+        )
     except ValueError:
         if not a.json:
             # What was detected, so the one-line refusal that follows can be placed.

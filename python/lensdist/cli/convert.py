@@ -14,9 +14,16 @@ from typing import Any
 
 from .._atomic import atomic_write, check_output
 from ..camera import Camera
+from ..fit import CRITERIA
 from ..formats import get, table
 from ..formats._io import CameraConversion, convert, dumps, read_all_as
 from ._common import CliError, add_image_size_arg, say
+from ._lensfun import (
+    add_lensfun_args,
+    lensfun_cli_cameras,
+    lensfun_folder,
+    refuse_lensfun_args,
+)
 
 #: The default --max-error: a hundredth of a pixel, below any detector's precision, so a
 #: conversion that passes it changes no measurement.
@@ -29,10 +36,11 @@ def add_parser(sub: Any) -> None:
         help="convert a camera file to another tool's format, with its fidelity in pixels",
         description="Read IN (any readable format; IN#NAME for one camera of several) and "
         "write it as FORMAT: an exact parameter mapping where FORMAT's model family can hold "
-        "the camera, otherwise a fit over the whole image frame. Each camera's fidelity — "
+        "the camera, otherwise a fit over the whole image frame (by default one that "
+        "makes the max error smallest, see --criterion). Each camera's fidelity — "
         "mean, p99 and max error in pixels over the frame and where the worst one is — goes "
-        "to stderr. A conversion whose max error exceeds --max-error is refused (exit 3) "
-        "unless --force.",
+        "to stderr, with the least-squares fit's mean and max beside a minimax fit's. A "
+        "conversion whose max error exceeds --max-error is refused (exit 3) unless --force.",
     )
     p.add_argument("input", metavar="IN[#NAME]")
     p.add_argument("--to", required=True, metavar="FORMAT", help="the target format")
@@ -46,6 +54,14 @@ def add_parser(sub: Any) -> None:
         help=f"largest acceptable error in pixels over the frame (default {DEFAULT_MAX_ERROR})",
     )
     p.add_argument("--force", action="store_true", help="write even past --max-error")
+    p.add_argument(
+        "--criterion",
+        choices=CRITERIA,
+        default="minimax",
+        help="what a fitted camera minimizes: its max error over the frame, what --max-error "
+        "judges (minimax: the least-squares fit refined, both reported; the default), or "
+        "the RMS error (lsq)",
+    )
     p.add_argument(
         "--frame-check",
         action="store_true",
@@ -61,6 +77,7 @@ def add_parser(sub: Any) -> None:
     )
     p.add_argument("--json", action="store_true", help="the fidelity report as JSON on stderr")
     add_image_size_arg(p)
+    add_lensfun_args(p)
     p.add_argument(
         "--pixel-pitch",
         nargs="+",
@@ -78,13 +95,30 @@ def _report(name: str, c: CameraConversion) -> dict[str, Any]:
         "format": c.format,
         "exact": c.exact,
         "model": None if c.camera.model is None else c.camera.model.registry_name,
+        "criterion": None if c.exact else c.criterion,
         "mean_px": f.mean_px,
         "p99_px": f.p99_px,
         "max_px": f.max_px,
         "worst_px": list(f.worst),
         "n_points": f.n_points,
         "n_invalid": f.n_invalid,
+        # The least-squares fit the minimax one was refined from, so the gain shows.
+        "lsq": None
+        if c.lsq is None
+        else {"mean_px": c.lsq.mean_px, "p99_px": c.lsq.p99_px, "max_px": c.lsq.max_px},
     }
+
+
+def _gain(c: CameraConversion) -> str:
+    """The least-squares fit's figures beside the minimax one's (empty when exact)."""
+    if c.exact:
+        return ""
+    if c.lsq is None:
+        return "; fitted by least squares (--criterion lsq)"
+    return (
+        f"; fitted by its max error (--criterion minimax), least squares gave mean "
+        f"{c.lsq.mean_px:.3g} px, max {c.lsq.max_px:.3g} px"
+    )
 
 
 def _pitch(v: list[float]) -> tuple[float, float]:
@@ -110,12 +144,21 @@ def run(a: argparse.Namespace) -> int:
     spec, name = a.input, None
     if "#" in spec and not Path(spec).exists():
         spec, name = spec.rsplit("#", 1)
-    source, cams = read_all_as(spec, a.source_format, image_size=a.image_size)
-    fmt = source.name
-    if name is not None:
-        if name not in cams:
-            raise CliError(f"{spec}: no camera named {name!r}; the file has {list(cams)}")
-        cams = {name: cams[name]}
+    cams: dict[str, Camera]
+    if a.source_format in (None, "lensfun") and lensfun_folder(spec):
+        fmt, cams = "lensfun", {}  # a Lensfun database folder: DB#LENS
+    else:
+        source, cams = read_all_as(spec, a.source_format, image_size=a.image_size)
+        fmt = source.name
+    if fmt == "lensfun":
+        # --image-size (and DB#LENS --focal) through ld.lensfun_camera, not the nominal image.
+        cams = lensfun_cli_cameras(spec, cams, name, a)
+    else:
+        refuse_lensfun_args(a, fmt)
+        if name is not None:
+            if name not in cams:
+                raise CliError(f"{spec}: no camera named {name!r}; the file has {list(cams)}")
+            cams = {name: cams[name]}
     if len(cams) > 1 and not target.multi:
         raise CliError(
             f"{spec} holds {len(cams)} cameras and {a.to} holds one: pick one as IN#NAME "
@@ -132,7 +175,7 @@ def run(a: argparse.Namespace) -> int:
     worst = 0.0
     bad_frame = []
     for n, cam in cams.items():
-        c = convert(cam, a.to, a.samples)
+        c = convert(cam, a.to, a.samples, criterion=a.criterion)
         out[n] = c.camera
         rep = _report(n, c)
         reports.append(rep)
@@ -141,7 +184,7 @@ def run(a: argparse.Namespace) -> int:
             bad_frame.append(n)
         if not a.json:
             how = "exact" if c.exact else "fitted"
-            say(f"{n}: {fmt} → {a.to} ({how}): {c.fidelity.summary()}")
+            say(f"{n}: {fmt} → {a.to} ({how}): {c.fidelity.summary()}{_gain(c)}")
     if a.json:
         say(json.dumps(reports))
     if a.frame_check and bad_frame:
@@ -153,7 +196,9 @@ def run(a: argparse.Namespace) -> int:
     if worst > a.max_error and not a.force:
         say(
             f"lensdist convert: refused: max error {worst:.3g} px exceeds --max-error "
-            f"{a.max_error:g} px (a fit cannot hold the source exactly; --force writes it anyway)"
+            f"{a.max_error:g} px (a fit cannot hold the source exactly; --force writes it anyway"
+            + (", --criterion minimax fits the max error" if a.criterion == "lsq" else "")
+            + ")"
         )
         return 3
     text = dumps(out, a.to)

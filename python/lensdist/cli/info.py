@@ -13,6 +13,12 @@ import numpy as np
 from ..camera import Camera
 from ..formats._io import read_all_as
 from ._common import add_image_size_arg
+from ._lensfun import (
+    add_lensfun_args,
+    lensfun_cli_cameras,
+    lensfun_folder,
+    refuse_lensfun_args,
+)
 
 
 def add_parser(sub: Any) -> None:
@@ -24,10 +30,17 @@ def add_parser(sub: Any) -> None:
         "the distortion in pixels at the edge midpoints and corners of the image, and the "
         "model's invertible domain against the frame.",
     )
-    p.add_argument("file", metavar="FILE[#NAME]")
+    p.add_argument(
+        "file",
+        metavar="FILE[#NAME]",
+        help="a camera file; for a Lensfun database, DB#LENS (the lens's Lensfun name) "
+        "with --focal, --image-size and --crop gives the camera Lensfun corrects that "
+        "image with",
+    )
     p.add_argument("--format", metavar="FORMAT", help="the file's format (default: detected)")
     p.add_argument("--json", action="store_true", help="print JSON")
     add_image_size_arg(p)
+    add_lensfun_args(p)
 
 
 def describe(cam: Camera) -> dict[str, Any]:
@@ -134,12 +147,27 @@ def run(a: argparse.Namespace) -> int:
     name = None
     if "#" in spec and not Path(spec).exists():
         spec, name = spec.rsplit("#", 1)
-    source, cams = read_all_as(spec, a.format, image_size=a.image_size)
-    fmt = source.name
-    if name is not None:
-        if name not in cams:
-            raise ValueError(f"{spec}: no camera named {name!r}; the file has {list(cams)}")
-        cams = {name: cams[name]}
+    fmt_given = a.format
+    cams: dict[str, Camera]
+    if fmt_given in (None, "lensfun") and lensfun_folder(spec):
+        fmt, cams = "lensfun", {}  # a Lensfun database folder: DB#LENS
+    else:
+        if Path(spec).is_dir():
+            # A COLMAP model folder (sparse/0), as undistort-images takes it: its cameras file.
+            from ..formats.colmap import colmap_cameras_file
+
+            cams_path, fmt_colmap = colmap_cameras_file(spec)
+            spec, fmt_given = str(cams_path), fmt_given or fmt_colmap
+        source, cams = read_all_as(spec, fmt_given, image_size=a.image_size)
+        fmt = source.name
+    if fmt == "lensfun":
+        cams = lensfun_cli_cameras(spec, cams, name, a)
+    else:
+        refuse_lensfun_args(a, fmt)
+        if name is not None:
+            if name not in cams:
+                raise ValueError(f"{spec}: no camera named {name!r}; the file has {list(cams)}")
+            cams = {name: cams[name]}
     described = [describe(c) for c in cams.values()]
     if a.json:
         print(json.dumps({"file": spec, "format": fmt, "cameras": described}, indent=2))

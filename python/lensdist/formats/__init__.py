@@ -21,6 +21,8 @@ MODULES = (
     "lensfun",
     "opensfm",
     "mrcal",
+    "orbslam",
+    "camodocal",
 )
 
 _TABLE: dict[str, Format] | None = None

@@ -3,16 +3,21 @@ format table put to use."""
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
+from xml.etree import ElementTree as ET
+
+import yaml
 
 from .._atomic import atomic_write
 from ..camera import Camera, Fidelity, fidelity
+from ..fit import check_criterion
 from . import get, table
 from ._base import Format, FormatError, NotRepresentable
-from ._represent import FITTED
+from ._represent import FITTED, fit_criterion
 
 #: How much of a file detection looks at.
 SNIFF_BYTES = 65_536
@@ -68,16 +73,63 @@ def _bytes(path: Path) -> bytes:
 
 
 def detect(path: str | Path, text: str | None = None) -> Format:
-    """The format of ``path``: the first whose detector accepts its content (extensions
-    alone are ambiguous: .yml is OpenCV, ROS or Kalibr; .xml OpenCV, Metashape or Lensfun)."""
+    """The format of ``path``: the one whose detector accepts its content (extensions
+    alone are ambiguous: .yml is OpenCV, ROS or Kalibr; .xml OpenCV, Metashape or Lensfun);
+    where several do, the first whose reader reads it. Where none does, the error says
+    whether naming a format would help (a reader that takes the file) or not."""
     p = Path(path)
-    head = (_text(p) if text is None else text)[:SNIFF_BYTES]
-    for f in table().values():
-        if f.readable and f.detect(head, p):
-            return f
+    full = _text(p) if text is None else text
+    head = full[:SNIFF_BYTES]
+    hits = [f for f in table().values() if f.readable and f.detect(head, p)]
+    if len(hits) > 1 and not any(f.binary for f in hits):
+        # Several claim it: a SLAM settings file is OpenCV FileStorage YAML whose extrinsics
+        # are opencv-matrix entries. The first whose reader reads it is the file's format;
+        # if none does, the last's reader says what is wrong — the table lists the generic
+        # formats (OpenCV FileStorage) before the tools' files built on them.
+        reads = set(_formats_that_read(full, p, hits))
+        return next((f for f in hits if f.name in reads), hits[-1])
+    if hits:
+        return hits[0]
+    readers = _formats_that_read(full, p)
+    if readers:
+        # Naming the format helps only here: a reader takes what no detector claimed.
+        names = ", ".join(repr(n) for n in readers)
+        raise FormatError(
+            p,
+            f"not recognised as any format's file, but {names} reads it: name it with format=",
+        )
     raise FormatError(
-        p, f"not a camera file lensdist knows; the formats are {sorted(table())} (give format=)"
+        p,
+        f"not a camera file lensdist knows: no format reads it (the formats are {sorted(table())})",
     )
+
+
+#: What a reader raises on a file that is not its own (read_all_as names the same), plus
+#: the parsers' own errors (a PNG given as a camera file fails in PyYAML's reader with a
+#: ``yaml.ReaderError``, which is no ValueError): a trial read only decides a message, so
+#: every such failure means "this reader does not take it".
+_NOT_MINE: tuple[type[BaseException], ...] = (
+    ValueError, KeyError, TypeError, IndexError, AttributeError, RecursionError,
+    yaml.YAMLError, UnicodeError, ET.ParseError,
+)  # fmt: skip
+
+
+def _formats_that_read(text: str, path: Path, among: list[Format] | None = None) -> list[str]:
+    """The text formats (of ``among``; default all) whose reader returns a camera from
+    ``text``: the only case in which telling the user to name a format is true."""
+    out = []
+    for f in table().values() if among is None else among:
+        if f.read is None or f.binary:
+            continue  # the binary formats are told by their file names
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")  # a trial read: its notes are not the user's
+                cams = f.read(text, path)
+        except _NOT_MINE:
+            continue
+        if cams:
+            out.append(f.name)
+    return out
 
 
 def read_all(
@@ -196,26 +248,50 @@ def write(
 @dataclass(frozen=True)
 class CameraConversion:
     """``ld.convert``'s result: the camera in the target format's terms, whether it is an
-    exact re-expression, and its :class:`Fidelity` to the source over the whole frame."""
+    exact re-expression, and its :class:`Fidelity` to the source over the whole frame.
+    ``criterion`` is what a fitted camera was fitted by; ``lsq`` is the least-squares
+    fit's fidelity when that was "minimax" and the camera was fitted (``None``
+    otherwise), so that the gain of fitting the max error shows beside ``fidelity``."""
 
     camera: Camera
     exact: bool
     fidelity: Fidelity
     format: str
+    criterion: str = "minimax"
+    lsq: Fidelity | None = None
 
 
-def convert(camera: Camera, format: str, max_points: int = 250_000) -> CameraConversion:
+def convert(
+    camera: Camera, format: str, max_points: int = 250_000, criterion: str = "minimax"
+) -> CameraConversion:
     """``camera`` as ``format`` can write it: exact where the format's model family holds
     it (units, origin and term order changed, nothing fitted), otherwise fitted over the
     image frame; either way measured against the source in pixels, on a grid of about
-    ``max_points`` pixels over the whole frame."""
+    ``max_points`` pixels over the whole frame.
+
+    A conversion is judged by its largest error, so by default (``criterion="minimax"``)
+    a fit starts from least squares and makes that error smallest; the least-squares fit
+    is measured too (``.lsq``), and is returned instead where its max error is not larger.
+    ``criterion="lsq"`` keeps the least-squares fit (smaller mean, larger max)."""
     f = get(format)
+    crit = check_criterion(criterion, "convert")
     if f.write is None or f.represent is None:
         raise ValueError(f"format {f.name!r} cannot be written")
-    target = f.represent(camera)
+    with fit_criterion(crit):
+        target = f.represent(camera)
     exact = not (target.source or {}).get(FITTED, False)
     fid = fidelity(camera, target, max_points)
-    return CameraConversion(camera=target, exact=exact, fidelity=fid, format=f.name)
+    lsq = None
+    if not exact and crit == "minimax":
+        with fit_criterion("lsq"):
+            base = f.represent(camera)
+        lsq = fidelity(camera, base, max_points)
+        if lsq.max_px < fid.max_px:
+            # The refinement ran on a coarser grid than this one, linearized a nonlinear
+            # model, or fitted what a format re-derives (Lensfun's sensor): by what is
+            # judged it is never returned worse than the least-squares fit.
+            target, fid = base, lsq
+    return CameraConversion(target, exact, fid, f.name, crit, lsq)
 
 
 def _as_dict(cameras: Any) -> dict[str, Camera]:

@@ -1,13 +1,20 @@
 """Making a camera a format can write: exactly when the format's model family holds the
 camera's model (same family and direction, a layout that fits, units one scale apart),
-otherwise by a least-squares fit over the whole image frame (``ld.convert`` reports how
-faithful it is)."""
+otherwise by a fit over the whole image frame (``ld.convert`` reports how faithful it is).
+
+The fit is by the criterion a conversion is judged by: its largest error over the frame
+("minimax": the least-squares fit, then its max error lowered by ``ld.fit``'s
+``refine_max``), or least squares ("lsq"). The formats' ``represent`` functions take the
+camera only, so the criterion travels in a context (:func:`fit_criterion`) that
+``ld.convert`` sets around them; outside one it is "minimax"."""
 
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Mapping, Sequence
-from dataclasses import replace
+from collections.abc import Callable, Iterator, Mapping, Sequence
+from contextlib import contextmanager
+from contextvars import ContextVar
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -17,7 +24,7 @@ from scipy.optimize import least_squares
 from .._model import Model
 from ..brown import Brown
 from ..camera import Camera, fidelity
-from ..fit import one_blas_thread
+from ..fit import check_criterion, one_blas_thread, refine_max
 from ..zoo import model as build_model
 from ._base import NotRepresentable
 
@@ -34,6 +41,24 @@ FIT_ACCEPT_PX = 0.01
 #: Grid points the candidate fits are compared on (``ld.convert`` measures the final one on
 #: its full grid).
 FIT_COMPARE_POINTS = 20_000
+#: A fit whose max error over its grid is below this is exact to the round-off of the
+#: maps (a family that holds the source fits it to ~1e-11 px): the minimax criterion
+#: leaves it as least squares found it (a step would only move the rounding).
+ROUND_OFF_PX = 1e-9
+
+#: The criterion of the fits made in this context (:func:`fit_criterion`).
+_CRITERION: ContextVar[str] = ContextVar("lensdist_fit_criterion", default="minimax")
+
+
+@contextmanager
+def fit_criterion(criterion: str) -> Iterator[None]:
+    """A context in which the formats' fitted representations use ``criterion``
+    ("minimax" or "lsq")."""
+    token = _CRITERION.set(check_criterion(criterion, "convert"))
+    try:
+        yield
+    finally:
+        _CRITERION.reset(token)
 
 
 def fits_layout(have: Mapping[str, int], allowed: Mapping[str, int]) -> bool:
@@ -96,32 +121,95 @@ def fit_camera(
     unit_px: float | None = None,
     max_points: int = FIT_POINTS,
     new_skew: float | None = None,
+    criterion: str | None = None,
 ) -> Camera:
-    """A least-squares fit of ``family`` at ``layout`` to ``camera`` over its whole frame,
-    keeping K (but for its skew when ``new_skew`` is given): each grid pixel's distorted
-    position and the exact ideal position of its ray, in the target's units; a distortion
-    model maps ideal → distorted, a correction model the reverse. Residuals are in pixels
-    (each coordinate divided by its model scale), so the fit minimizes what
-    ``ld.fidelity`` reports."""
-    target = replace(camera, model=None, units=units, unit_px=unit_px, source=None)
-    if new_skew is not None:
-        target = replace(target, skew=new_skew)
-    p = camera.frame_grid(max_points).reshape(-1, 2)
-    # The ideal ray of each pixel, as an ideal pixel of the target's own K.
-    ideal_px = np.asarray(camera.undistort_pixels(p, target.pinhole()))
-    ok = np.isfinite(ideal_px).all(axis=1)
-    if ok.sum() < 10:
-        raise ValueError(
-            f"Camera {camera.name!r}: too few pixels of the frame have an ideal position to fit "
-            f"a {family} model"
+    """A fit of ``family`` at ``layout`` to ``camera`` over its whole frame, keeping K (but
+    for its skew when ``new_skew`` is given): each grid pixel's distorted position and the
+    exact ideal position of its ray, in the target's units; a distortion model maps ideal
+    → distorted, a correction model the reverse. Residuals are in pixels (each coordinate
+    divided by its model scale). ``criterion`` (default: the context's,
+    :func:`fit_criterion`) is "lsq", least squares, or "minimax": from the least-squares
+    fit, the largest error made smallest — the error ``ld.fidelity`` reports, which for a
+    correction model is in the image: its ideal-plane residual is carried there by the
+    inverse of the model's point Jacobian."""
+    crit = _CRITERION.get() if criterion is None else check_criterion(criterion, "fit_camera")
+    fit = _Fit.least_squares(
+        camera, family, direction, units, layout, unit_px, max_points, new_skew
+    )
+    return fit.refined() if crit == "minimax" else fit.camera(fit.lsq)
+
+
+@dataclass(frozen=True)
+class _Fit:
+    """A least-squares fit and the point pairs it was made on, kept so that the minimax
+    refinement starts from it without fitting again."""
+
+    target: Camera
+    src: NDArray[np.float64]
+    dst: NDArray[np.float64]
+    scale: NDArray[np.float64]
+    direction: str
+    lsq: Model
+
+    @staticmethod
+    def least_squares(
+        camera: Camera,
+        family: str,
+        direction: str,
+        units: str,
+        layout: Mapping[str, int],
+        unit_px: float | None,
+        max_points: int,
+        new_skew: float | None,
+    ) -> _Fit:
+        target = replace(camera, model=None, units=units, unit_px=unit_px, source=None)
+        if new_skew is not None:
+            target = replace(target, skew=new_skew)
+        p = camera.frame_grid(max_points).reshape(-1, 2)
+        # The ideal ray of each pixel, as an ideal pixel of the target's own K.
+        ideal_px = np.asarray(camera.undistort_pixels(p, target.pinhole()))
+        ok = np.isfinite(ideal_px).all(axis=1)
+        if ok.sum() < 10:
+            raise ValueError(
+                f"Camera {camera.name!r}: too few pixels of the frame have an ideal position "
+                f"to fit a {family} model"
+            )
+        d = np.asarray(target.to_model(p[ok]))
+        i = np.asarray(target.to_model(ideal_px[ok]))
+        src, dst = (i, d) if direction == "distortion" else (d, i)
+        scale = np.array(target.model_scale())
+        start = _start(family, layout, direction)
+        return _Fit(target, src, dst, scale, direction, _lsq(start, src, dst, scale))
+
+    def camera(self, model: Model) -> Camera:
+        return replace(self.target, model=model, source={FITTED: True})
+
+    def refined(self) -> Camera:
+        """The camera of the minimax refinement of the least-squares fit."""
+        judged = (
+            None if self.direction == "distortion" else _to_image(self.lsq, self.src, self.scale)
         )
-    d = np.asarray(target.to_model(p[ok]))
-    i = np.asarray(target.to_model(ideal_px[ok]))
-    src, dst = (i, d) if direction == "distortion" else (d, i)
-    scale = np.array(target.model_scale())
-    start = _start(family, layout, direction)
-    fitted = _lsq(start, src, dst, scale)
-    return replace(target, model=fitted, source={FITTED: True})
+        return self.camera(
+            refine_max(self.lsq, self.src, self.dst, self.scale, judged, floor=ROUND_OFF_PX)
+        )
+
+
+def _to_image(
+    model: Model, src: NDArray[np.float64], scale: NDArray[np.float64]
+) -> NDArray[np.float64] | None:
+    """Per point, the inverse of a correction model's point Jacobian in pixels: it carries
+    an ideal-plane error to the image, where ``ld.fidelity`` measures it (the image point
+    moves by J⁻¹ e when the model's output is off by e). ``None`` where a point's Jacobian
+    is singular or not finite: then the ideal-plane error is minimized as it is."""
+    j = np.asarray(model.jacobian(src, wrt="point"))  # ∂out_i/∂in_j, model units
+    jp = j * scale[None, None, :] / scale[None, :, None]  # in pixels
+    det = jp[:, 0, 0] * jp[:, 1, 1] - jp[:, 0, 1] * jp[:, 1, 0]
+    if not (np.all(np.isfinite(det)) and np.all(np.abs(det) > 0)):
+        return None
+    inv = np.empty_like(jp)
+    inv[:, 0, 0], inv[:, 1, 1] = jp[:, 1, 1] / det, jp[:, 0, 0] / det
+    inv[:, 0, 1], inv[:, 1, 0] = -jp[:, 0, 1] / det, -jp[:, 1, 0] / det
+    return inv
 
 
 def fit_best(
@@ -132,25 +220,46 @@ def fit_best(
 ) -> Camera:
     """The best of ``candidates`` (family, layout) fitted to ``camera`` (distortion
     direction, normalized units, K's skew 0 — for formats without skew), each made a
-    format's camera by ``finish(fitted, source)``; the first within ``FIT_ACCEPT_PX`` wins,
-    else the one with the smallest max error."""
-    best: tuple[float, Camera] | None = None
+    format's camera by ``finish(fitted, source)``.
+
+    The candidates are tried by least squares, in order: the first within
+    ``FIT_ACCEPT_PX`` is the one (the simplest that holds the camera), else all are in the
+    running. Under the "minimax" criterion those are then refined and the smallest max
+    error wins. So the choice of family is the same under both criteria, and the minimax
+    camera is never worse than the least-squares one: a criterion that let more
+    candidates pass the bar would take a simple one at 0.008 px where least squares goes
+    on to one that holds the camera exactly."""
+    crit = _CRITERION.get()
+    running: list[tuple[float, Camera, _Fit]] = []
     for family, layout in candidates:
         try:
-            fitted = fit_camera(camera, family, "distortion", "normalized", layout, new_skew=0.0)
-            cam = finish(fitted, {FITTED: True})
+            fit = _Fit.least_squares(
+                camera, family, "distortion", "normalized", layout, None, FIT_POINTS, 0.0
+            )
+            cam = finish(fit.camera(fit.lsq), {FITTED: True})
             err = fidelity(camera, cam, FIT_COMPARE_POINTS).max_px
         except ValueError:
             continue
         if not math.isfinite(err):
             continue
-        if best is None or err < best[0]:
-            best = (err, cam)
         if err <= FIT_ACCEPT_PX:
+            running = [(err, cam, fit)]
             break
-    if best is None:
+        running.append((err, cam, fit))
+    if not running:
         raise NotRepresentable(f"camera {camera.name!r}: no {tool} model could be fitted")
-    return best[1]
+    if crit == "minimax":
+        refined = []
+        for err, cam, fit in running:
+            try:
+                better = finish(fit.refined(), {FITTED: True})
+                got = fidelity(camera, better, FIT_COMPARE_POINTS).max_px
+            except ValueError:
+                better, got = cam, math.inf
+            # Refined on the fit's grid and compared on another: keep whichever is better.
+            refined.append((got, better) if got < err else (err, cam))
+        return min(refined, key=lambda t: t[0])[1]
+    return min(running, key=lambda t: t[0])[1]
 
 
 def _start(family: str, layout: Mapping[str, int], direction: str) -> Model:

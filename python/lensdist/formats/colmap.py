@@ -6,8 +6,9 @@ the image → camera table of ``images.txt``.
 ``params_info`` (COLMAP ``src/colmap/sensor/models.h``; the same layout as
 ``scripts/python/read_write_model.py``, ``read_cameras_text``). Cameras are named by their id
 ("1", "2", …). ``cameras.bin`` is little-endian: a uint64 camera count, then per camera an
-int32 id, an int32 model id, uint64 width, uint64 height and the parameters as float64
-(``read_cameras_binary`` / ``write_cameras_binary`` of ``read_write_model.py``).
+uint32 id (COLMAP's ``camera_t``; ``read_write_model.py`` packs it as int32, the same
+bytes below 2³¹), an int32 model id, uint64 width, uint64 height and the parameters as
+float64 (``read_cameras_binary`` / ``write_cameras_binary`` of ``read_write_model.py``).
 ``images.txt`` has two lines per image, ``IMAGE_ID QW QX QY QZ TX TY TZ CAMERA_ID NAME`` and
 the 2-D points; :func:`read_colmap_images` reads which camera each image uses and
 :func:`colmap_image_cameras` (``ld.colmap_image_cameras(model_dir)``) gives every image
@@ -97,12 +98,14 @@ OPENCV_FISHEYE for Kannala–Brandt with 1, 2 or up to 4 terms (SIMPLE_FISHEYE /
 with none); SIMPLE_DIVISION / DIVISION for Fitzgibbon's model; FOV for ``fov`` [0, ω] as a
 correction model; the thin-prism fisheye and EUCM models for their zoo models. It never
 picks BROWN_CONRADY (FULL_OPENCV holds the same cameras and every COLMAP reads it). Names
-that are integers become camera ids; other names get the next free ids. Anything else
-(thin prism on a pinhole model, tilt, Metashape's p3/p4, a centre of distortion, a
-correction-direction Brown, skew) is ``NotRepresentable`` for ``ld.write``; ``ld.convert``
-fits OPENCV, then FULL_OPENCV (OPENCV_FISHEYE first for fisheye models) over the image
-frame and reports the fidelity. COLMAP has no skew: a skewed camera is refused by
-``ld.write`` and fitted by ``ld.convert`` with K's skew set to 0."""
+that are integers become camera ids — every id as read, 0 included (COLMAP and pycolmap
+accept it; renumbering would leave ``images.txt`` pointing at other cameras or none);
+other names get the next free ids. Anything else (thin prism on a pinhole model, tilt,
+Metashape's p3/p4, a centre of distortion, a correction-direction Brown, skew) is
+``NotRepresentable`` for ``ld.write``; ``ld.convert`` fits OPENCV, then FULL_OPENCV
+(OPENCV_FISHEYE first for fisheye models) over the image frame and reports the fidelity.
+COLMAP has no skew: a skewed camera is refused by ``ld.write`` and fitted by
+``ld.convert`` with K's skew set to 0."""
 
 from __future__ import annotations
 
@@ -111,7 +114,7 @@ import re
 import struct
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, replace
-from pathlib import Path
+from pathlib import Path, PurePosixPath
 from typing import Any
 
 from .._model import Model
@@ -205,7 +208,9 @@ HEADER = (
 NUMBER = re.compile(r"[+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?")
 _INT = re.compile(r"\d+")
 _LINE = re.compile(r"\s*\d+\s+([A-Z_]+)\s+\d+\s+\d+(?:\s+\S+)*\s*")
-MAX_ID = 2**31 - 1  # cameras.bin stores ids as int32
+#: COLMAP's camera_t is uint32 (``util/types.h``), in cameras.txt and cameras.bin alike;
+#: 0 is a legal id (pycolmap reads it) — only uint32's maximum is COLMAP's invalid id.
+MAX_ID = 2**32 - 1
 
 
 # --- COLMAP values ↔ ld.Camera ------------------------------------------------------------
@@ -387,11 +392,12 @@ def _params_for_write(camera: Camera) -> tuple[str, list[str]]:
 
 
 def _ids(cameras: Mapping[str, Camera]) -> dict[str, int]:
-    """Camera ids: integer names keep theirs, the others take the next free ones."""
+    """Camera ids: integer names keep theirs (0 included: images.txt refers to the cameras
+    by them), the others take the next free ones."""
     ids: dict[str, int] = {}
     used: set[int] = set()
     for name in cameras:
-        if _INT.fullmatch(name) and 1 <= int(name) <= MAX_ID and int(name) not in used:
+        if _INT.fullmatch(name) and 0 <= int(name) <= MAX_ID and int(name) not in used:
             ids[name] = int(name)
             used.add(int(name))
     nxt = 1
@@ -439,7 +445,7 @@ def read_cameras_text(text: str, path: Path) -> dict[str, Camera]:
                 line=i,
             )
         cid = _count(tok[0], path, "CAMERA_ID", i)
-        if cid > 2**32 - 1:
+        if cid > MAX_ID:
             raise FormatError(path, f"camera id {cid} is out of range", field="CAMERA_ID", line=i)
         key = str(cid)
         if key in out:
@@ -531,7 +537,7 @@ def read_cameras_binary(text: str, path: Path) -> dict[str, Camera]:
         raise FormatError(path, f"claims {count} cameras in {len(data)} bytes", field="count")
     out: dict[str, Camera] = {}
     for i in range(count):
-        cid, mid, w, h = take("<iiQQ", f"camera {i + 1}")
+        cid, mid, w, h = take("<IiQQ", f"camera {i + 1}")
         cm = MODELS_BY_ID.get(mid)
         key = str(cid)
         if cm is None:
@@ -571,7 +577,7 @@ def write_cameras_binary(cameras: Mapping[str, Camera]) -> str:
         cm = MODELS[name]
         if cm.id is None:
             raise NotRepresentable(f"camera {key!r}: {name} has no id in cameras.bin")
-        parts.append(struct.pack("<iiQQ", ids[key], cm.id, cam.width, cam.height))
+        parts.append(struct.pack("<IiQQ", ids[key], cm.id, cam.width, cam.height))
         parts.append(struct.pack("<" + "d" * len(tokens), *(float(t) for t in tokens)))
     return b"".join(parts).decode("latin-1")
 
@@ -662,18 +668,24 @@ def read_colmap_images(path: str | Path) -> dict[str, str]:
     return out
 
 
+def colmap_cameras_file(model_dir: str | Path) -> tuple[Path, str]:
+    """The cameras file of a COLMAP model folder and its format: ``cameras.txt``
+    ("colmap"), else ``cameras.bin`` ("colmap-bin"), as COLMAP's model reader prefers."""
+    d = Path(model_dir)
+    if (d / "cameras.txt").is_file():
+        return d / "cameras.txt", "colmap"
+    if (d / "cameras.bin").is_file():
+        return d / "cameras.bin", "colmap-bin"
+    raise FormatError(d, "no cameras.txt or cameras.bin in this folder (not a COLMAP model)")
+
+
 def colmap_image_cameras(model_dir: str | Path) -> dict[str, Camera]:
     """Image name → its :class:`~lensdist.Camera` for a COLMAP model folder (the one
     holding ``cameras.txt`` or ``cameras.bin``, and ``images.txt``)."""
     d = Path(model_dir)
     from ._io import read_all
 
-    if (d / "cameras.txt").exists():
-        cams_path, fmt = d / "cameras.txt", "colmap"
-    elif (d / "cameras.bin").exists():
-        cams_path, fmt = d / "cameras.bin", "colmap-bin"
-    else:
-        raise FormatError(d, "no cameras.txt or cameras.bin in this COLMAP model folder")
+    cams_path, fmt = colmap_cameras_file(d)
     cams = read_all(cams_path, fmt)
     images_path = d / "images.txt"
     if not images_path.exists():
@@ -687,6 +699,31 @@ def colmap_image_cameras(model_dir: str | Path) -> dict[str, Camera]:
                 field="CAMERA_ID",
             )
         out[image] = cams[cid]
+    return out
+
+
+def colmap_image_files(model_dir: str | Path, image_dir: str | Path) -> dict[str, Path]:
+    """Image name → its file for the images of a COLMAP model folder under ``image_dir``.
+
+    COLMAP names each image by its path relative to the image folder it was given
+    (``--image_path``), subfolders included — a rig's ``left/0001.png`` and
+    ``right/0001.png`` — and reads it from ``image_path / NAME``; so does this, and an
+    undistorted image is written under the same NAME in the output folder, where the
+    output ``images.txt`` names it. The files are not checked for existence here. A name
+    that is absolute or climbs out with ``..`` is a ``FormatError``: it names no file
+    under any image folder."""
+    d = Path(model_dir)
+    root = Path(image_dir)
+    out: dict[str, Path] = {}
+    for name in read_colmap_images(d / "images.txt"):
+        parts = PurePosixPath(name.replace("\\", "/")).parts
+        if not parts or parts[0] == "/" or ".." in parts or ":" in parts[0]:
+            raise FormatError(
+                d / "images.txt",
+                f"image name {name!r} is not a path inside the image folder",
+                field="NAME",
+            )
+        out[name] = root.joinpath(*parts)
     return out
 
 
@@ -721,7 +758,9 @@ __all__ = [
     "FORMATS",
     "MODELS",
     "camera_from_colmap",
+    "colmap_cameras_file",
     "colmap_image_cameras",
+    "colmap_image_files",
     "colmap_params",
     "read_colmap_images",
 ]

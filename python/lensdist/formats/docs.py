@@ -30,8 +30,12 @@ edit the module docstrings, not this page. -->
 format=None)` writes one camera or a dict of them atomically (the format from the file
 name when omitted), and `ld.convert(camera, format)` re-expresses a camera in a format's
 terms — exactly where the format's model family holds it, by a fit over the whole frame
-otherwise — with its fidelity in pixels. On the command line: `lensdist formats`,
-`lensdist info FILE`, `lensdist convert IN --to FORMAT`, and `--camera FILE[#NAME]`.
+otherwise (one that makes the max error smallest unless `criterion="lsq"`: see
+docs/fitting.md, "Criterion") — with its fidelity in pixels. On the command line:
+`lensdist formats`,
+`lensdist info FILE` (or a COLMAP model folder, `lensdist info sparse/0`: its
+`cameras.txt`, else `cameras.bin`), `lensdist convert IN --to FORMAT`, and `--camera
+FILE[#NAME]`.
 
 Inside lensdist every camera uses OpenCV's pixel convention (the centre of the top-left
 pixel is (0, 0), x right, y down) and keeps its model in the units its tool uses

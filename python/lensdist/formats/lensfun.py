@@ -25,63 +25,117 @@ sensor: r = 1 at half its shorter side, the centre at the image centre plus the 
 `<center>` offset (in the same unit). The calibration sensor is given by the lens's crop
 factor and aspect ratio (`<cropfactor>`, `<aspect-ratio>` "3:2" or a number, default 1.5),
 or by the `<calibration>`'s own attributes in version 2; an image of another camera
-(crop factor `crop`) is mapped onto it through the sensor diagonal, so that in pixels of a
-w × h image the unit is
+(crop factor `crop`) is mapped onto it through the sensor diagonal. Where the versions of
+Lensfun differ is the extent of a w × h image, and ``semantics`` picks one:
 
-    U = crop · hypot(w − 1, h − 1) / (2 · cropfactor_calib · hypot(aspect_calib, 1))
+- ``"master"``, Lensfun's development head as it is today (`libs/lensfun/modifier.cpp`,
+  the `lfModifier` constructor, with `rescale_polynomial_coefficients` in
+  `libs/lensfun/mod-coord.cpp`): `Width = w − 1`, `Height = h − 1` ("measured at the
+  pixel centres") place the centre, and `NormScale = hypot(36, 24) / crop /
+  hypot(Width + 1, Height + 1) / RealFocal` ("sensor size is given for the outer rim")
+  sets the scale, so that in pixels the unit is
 
-(master: `libs/lensfun/modifier.cpp`, the `lfModifier` constructor — NormScale in units of
-the real focal length — together with `rescale_polynomial_coefficients` in
-`libs/lensfun/mod-coord.cpp`, whose `hugin_scale_in_millimeters` is the calibration
-sensor's half short side; the real focal length cancels between the two). Lensfun
-master's constructor today uses hypot(w, h) (one pixel added "because sensor size is given
-for the outer rim"); its regression values (`tests/test_modifier_regression.cpp`) are
-reproduced to 1e-4 px by the pixel-centre extent hypot(w − 1, h − 1) of the releases that
-wrote them, and miss by up to 0.05 px with hypot(w, h), so lensdist follows the former.
-The centre is at ((w − 1)/2, (h − 1)/2) + min(w − 1, h − 1)/2 · (center x, center y) in
-OpenCV's pixel convention (centre of the top-left pixel = (0, 0), which is Lensfun's:
-`ApplyGeometryDistortion` takes pixel-centre coordinates).
+      U = crop · hypot(w, h) / (2 · cropfactor_calib · hypot(aspect_calib, 1))
 
-**Master vs 0.3.x.** Lensfun master divides the PanoTools d = 1 − a − b − c (poly3:
-d = 1 − k1) out of the terms — a' = a/d⁴, b' = b/d³, c' = c/d², k1' = k1/d³ — so that the
-corrected image keeps the lens's real focal length (`mod-coord.cpp`, "Note about PT-based
-distortion models"; pull request lensfun/lensfun#2639 calls this the scaling difference to
-the legacy versions). Lensfun 0.3.x applies the file's terms as they are
-(`libs/lensfun/legacy/legacy-mod-coord.cpp`, which master keeps to reproduce 0.3.2), with
-its normalization `NormScale = 2/(min(w, h) − 1) · coordinate_correction`, the image
-aspect w/h and the centre (w/min(w, h) + center x) · (min(w, h) − 1)/2
-(`legacy-modifier.cpp`). For ptlens the two differ by d at every radius: 16.5 px in x
-(19.8 px in all) at the corner of a 1500 × 1000 image for the Pentax-F 28-80mm at
-30.89 mm. poly5 has no d; the two semantics then differ only by the normalization
-(0.016 px there for the Canon PowerShot G12 at 10.89 mm).
+  (`hugin_scale_in_millimeters` is the calibration sensor's half short side; the real
+  focal length cancels). Its `tests/test_modifier_regression.cpp`, whose values changed
+  on 2019-06-21 ("Adjusted unit tests to new mathematics"), is reproduced to 1e-4 px
+  (the test suite holds it to 0.002 px); hypot(w − 1, h − 1), which this module used
+  before, reproduces the pre-2019 values and misses today's by 0.02–0.05 px.
+- ``"0.3"``: Lensfun 0.3.3 and 0.3.4, the release that Linux distributions, darktable
+  builds and the lensfunpy wheel ship (`modifier.cpp` at v0.3.4, from commit 085aaeca
+  "Fixed width and height of the image"): `Width = w − 1`, `Height = h − 1`,
+  size = min(Width, Height), `NormScale = 2 / size · coordinate_correction` with
+  coordinate_correction = cropfactor_calib / crop · hypot(aspect_calib, 1) /
+  hypot(Width / Height, 1) (long over short side), and the centre
+  (Width / size + center x) in normalized units: in pixels U = size / (2 ·
+  coordinate_correction), centre ((w − 1)/2, (h − 1)/2) + size/2 · (center x, center y).
+  Checked against Lensfun 0.3.4 itself (lensfunpy 1.18, every lens of its database with
+  a distortion calibration, at a calibrated and an interpolated focal length): within
+  0.0018 px, Lensfun's float32.
+- ``"0.3.2"``: Lensfun 0.3.0 to 0.3.2: `Width = w`, `Height = h`, size = min(w, h),
+  `NormScale = 2 / (size − 1) · coordinate_correction` and the centre
+  (w / size + center x) · (size − 1)/2 — 2999.25 instead of 2999.5 on a 6000 px frame,
+  a scale 5e-5 off, pixels at the corners of fisheyes (3.2 px for the Sigma 4.5mm
+  circular fisheye on 6000 × 4000).
+
+The centre is in OpenCV's pixel convention (centre of the top-left pixel = (0, 0)),
+which is Lensfun's: `ApplyGeometryDistortion` takes pixel-centre coordinates.
+
+**Master vs 0.3.x terms.** Lensfun master divides the PanoTools d = 1 − a − b − c
+(poly3: d = 1 − k1) out of the terms — a' = a/d⁴, b' = b/d³, c' = c/d², k1' = k1/d³ — so
+that the corrected image keeps the lens's real focal length (`mod-coord.cpp`, "Note about
+PT-based distortion models"; pull request lensfun/lensfun#2639 calls this the scaling
+difference to the legacy versions). Lensfun 0.3.x applies the file's terms as they are.
+For ptlens the two differ by d at every radius: 16.5 px in x at the corner of a
+1500 × 1000 image for the Pentax-F 28-80mm at 30.89 mm. poly5 has no d.
 
 **Interpolation between calibrated focal lengths** (`lfLens::InterpolateDistortion`,
-`libs/lensfun/lens.cpp`, the same in master and 0.3.x `legacy-lens.cpp`): the entries of
-the lens's first distortion model are taken; an exact focal match is used as it is; with
-calibrations on one side only, the nearest one; otherwise each term multiplied by its
-focal length is interpolated by `_lf_interpolate` (`auxfun.cpp`): a cubic Hermite spline
-on the two neighbours f1 < f < f2 at t = (f − f1)/(f2 − f1), with the tangents
-(y3 − y1)/2 and (y4 − y2)/2 of the next neighbours (y3 − y2 where there is none), then
-divided by f. Master picks the calibration set by crop factor (the camera's crop over the
-set's at least 0.96), and uses the lens's crop factor and aspect ratio for an interpolated
-result and the entry's own ones for an exact focal match; 0.3.x has one set.
+`libs/lensfun/lens.cpp`): the entries of the lens's first distortion model are taken; an
+exact focal match is used as it is; with calibrations on one side only, the nearest one;
+otherwise each term multiplied by its focal length is interpolated by `_lf_interpolate`
+(`auxfun.cpp`): a cubic Hermite spline on the two neighbours f1 < f < f2 at
+t = (f − f1)/(f2 − f1), with the tangents (y3 − y1)/2 and (y4 − y2)/2 of the next
+neighbours (y3 − y2 where there is none), then divided by f. Lensfun 0.3.x keeps one
+entry per focal length (a later `<distortion>` at the same focal replaces the earlier
+one in its place: `AddCalibDistortion`, `_lf_addobj`); master keeps both, so that a
+repeated focal is its own neighbour (4.4 px apart at 29 mm for the Sony FE 24-70mm
+f/2.8 GM II, whose 24 and 70 mm entries are doubled). Master picks the calibration set
+by crop factor (the camera's crop over the set's at least 0.96), and uses the lens's
+crop factor and aspect ratio for an interpolated result and the entry's own ones for an
+exact focal match; 0.3.x has one set, the lens's.
+
+**Which lens** (`ld.lensfun_find_lens`, used by `ld.lensfun_camera`; Lensfun's
+`lfDatabase::FindLenses` with a camera, `_lf_lens_compare_score` in 0.3.4 `lens.cpp`,
+`MatchScore` in master). A lens's name is the name Lensfun reports: Lensfun keeps names
+as multi-language strings whose untranslated part each untranslated `<model>` replaces,
+so the *last* `<model>` without `lang` is it ("Nikon AF-P DX Nikkor 10-20mm f/4.5-5.6G
+VR", not the "… VR 168" before it); the others and the translations select it too. Names
+and makers are compared as `_lf_strcmp` does (case and runs of white space ignored).
+Lensfun's database holds one lens name at several crop factors as several `<lens>`
+entries (82 names in 0.3.4's, e.g. "Canon EF 24-105mm f/4L IS USM" at 1 and 1.611):
+`crop_factor=` (the camera's) tells them apart as Lensfun does — an entry is offered
+only to a camera of at least 0.96 × its crop factor, and the best of Lensfun's crop
+scores wins (`CROP_SCORES`: 10 for a camera 1.01–1.11 × the lens's, 8, 6, 4, 2 above,
+5 for equal up to 1.01, 3 for 0.96–1), ties going to the smaller crop factor as in
+Lensfun's sorted list. So a 1.62 camera gets a Sigma lens's 1.534 calibration rather
+than its 1.613 one, as in darktable. Without `crop_factor` such a name is refused with
+the crop factors listed ("give crop_factor="); the same lens twice (two files of one
+database) is refused too. Lensfun 0.3.4 drops, while loading, the earlier of two entries
+with one name and crop factors within 0.01 (`AddLens`, `_lf_ptr_array_insert_unique`:
+"smc Pentax-DA 55-300mm f/4-5.8 ED" at 1.53 in its database); lensdist keeps both, as
+master does. `lensfun_camera` selects among all lenses and then needs a distortion
+calibration: a database without any says "no lens with a distortion calibration" (with
+what it holds), and a selected lens without one is named, with the crop factors of the
+same lens that have one. `ld.lensfun_find_camera` finds a `<camera>` by maker and model
+as `lfDatabase::FindCameras` does (EXIF Make and Model), for its crop factor;
+`ld.lensfun_lenses` lists every lens. The database is parsed once per state of its
+files.
 
 **`ld.lensfun_camera`** returns the camera of one image: units "scaled" with unit_px = U
 and the principal point at Lensfun's centre, whose `distort_pixels` of a pixel of the
 corrected image is the source position `lfModifier::ApplyGeometryDistortion` computes.
 With `semantics="master"` the model is the effective one: poly5 (k1/d³, 0) for poly3,
-poly5 for poly5, and `radial` (1, c/d², b/d³, a/d⁴) for ptlens; with `semantics="0.3"` the
-file's model with the interpolated terms. fx = fy is the (real) focal length in pixels of
-that image and the pixel pitch follows from the crop factor (diagonal 43.27 mm / crop).
+poly5 for poly5, and `radial` (1, c/d², b/d³, a/d⁴) for ptlens; with "0.3" and "0.3.2"
+the file's model with the interpolated terms. fx = fy is the (real, in master) focal
+length in pixels of that image and the pixel pitch follows from the crop factor
+(diagonal 43.27 mm / crop over hypot(w, h)). The camera is named after the lens (see
+below) and its focal length.
 
 **`ld.read` / `ld.read_all`**: one camera per lens and calibrated focal length, named
-"maker model @ focal mm" (the focal as the file prints it; " (cropfactor X)" is added
-where a lens has several calibration sets at one focal), at a nominal image of the
-calibration sensor: short side 2000 px, long side 2000 · aspect (rounded), unit_px = 1000
-(half the short side), the centre at the image centre plus the `<center>` offset × 1000,
-pixel pitch from the crop factor, fx = fy = real-focal (else focal) in pixels, and the
-file's own model and terms (the PanoTools semantics, which 0.3.x applies). The file's raw
-texts are kept in `camera.source`.
+"model @ focal mm" with Lensfun's model name, which selects the lens; the maker is put
+in front only where the model does not contain it ("Canon EF 24-105mm f/4L IS USM @ 24
+mm", "Samyang 8mm …"), " (cropfactor X)" is added where one name has several
+calibration sets at one focal. Without an image size they are at a nominal image of the
+calibration sensor: short side 2000 px, long side 2000 · aspect (rounded), unit_px =
+1000 (half the short side), the centre at the image centre plus the `<center>` offset ×
+1000, pixel pitch from the crop factor, fx = fy = real-focal (else focal) in pixels, and
+the file's own model and terms (the PanoTools semantics, which 0.3.x applies). With
+`image_size=(W, H)` (the CLI's `--image-size`) each is the W × H image of the
+calibration camera (its crop factor) as Lensfun 0.3.4 corrects it — what
+`lensfun_camera(..., crop_factor=the lens's, semantics="0.3")` gives at that focal. A
+file without a lens with a distortion calibration is an error that says so. The file's
+raw texts are kept in `camera.source`.
 
 **Writing** (version 2): cameras whose model is poly3, poly5 or ptlens (distortion
 direction, no centre of distortion, units "scaled", square pixels with a known pitch, no
@@ -91,14 +145,17 @@ side), focal length (fx × pitch) and centre offset are written as shortest roun
 numbers, chosen so that reading them back gives the same floats. A Lensfun file stores no
 image size: a camera of another size is read back at the nominal one. Cameras of one lens
 (same maker, model, mount, crop factor, aspect ratio, centre and type) share a `<lens>`;
-the name "X @ f mm" gives maker (first word) and model. Other cameras are refused
+the name "X @ f mm" gives the maker (X's first word) and the model (X), which read back
+as the same name. Other cameras are refused
 (`NotRepresentable`); `ld.convert(camera, "lensfun")` fits a ptlens model.
 """
 
 from __future__ import annotations
 
 import math
+import os
 import re
+import struct
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -132,7 +189,8 @@ CALIB_CHILDREN = {
     "distortion", "tca", "vignetting", "crop", "field_of_view", "real-focal-length",
 }  # fmt: skip
 TOP_CHILDREN = {"mount", "camera", "lens"}
-SEMANTICS = ("master", "0.3")
+#: "master": Lensfun's development head; "0.3": 0.3.3/0.3.4 (the release); "0.3.2": 0.3.0-0.3.2.
+SEMANTICS = ("master", "0.3", "0.3.2")
 #: How many units in the last place the writer searches for a number that reads back to
 #: the same float (the reader computes pitch and focal from the printed crop factor).
 ULP_SEARCH = 64
@@ -175,6 +233,20 @@ class _Lens:
     type: str | None
     entries: list[_Entry] = field(default_factory=list)
     line: int | None = None
+    focal_range: tuple[float | None, float | None] = (None, None)
+    maker_aliases: list[str] = field(default_factory=list)
+
+
+@dataclass
+class _Camera:
+    """One `<camera>` entry."""
+
+    maker: str
+    model: str
+    variant: str | None
+    mounts: list[str]
+    crop: float
+    line: int | None
 
 
 class _Builder(ET.TreeBuilder):
@@ -241,6 +313,26 @@ def _text_of(el: ET.Element) -> str:
 
 
 def _parse(text: str, path: Path) -> tuple[str, list[_Lens]]:
+    version, lenses, _ = _parse_all(text, path)
+    return version, lenses
+
+
+def _default_name(el: ET.Element, tag: str) -> tuple[str, list[str]]:
+    """The name Lensfun reports for ``tag`` and the other names it is known by.
+
+    Lensfun keeps names as a multi-language string whose untranslated part each
+    untranslated element *replaces* (`lf_mlstr_add` with no language), so the last
+    ``<model>`` without ``lang`` is the one `lfLens::Model` (and lensfunpy's ``model``)
+    reports; the earlier ones and the translations are kept as other names."""
+    els = el.findall(tag)
+    base = [_text_of(m) for m in els if m.get("lang") is None and _text_of(m)]
+    name = base[-1] if base else ""
+    others = [t for t in base[:-1]]
+    others += [_text_of(m) for m in els if m.get("lang") is not None and _text_of(m)]
+    return name, others
+
+
+def _parse_all(text: str, path: Path) -> tuple[str, list[_Lens], list[_Camera]]:
     root, lines = _parse_xml(text, path)
 
     def ln(el: ET.Element) -> int | None:
@@ -254,30 +346,56 @@ def _parse(text: str, path: Path) -> tuple[str, list[_Lens]]:
             path, f"version {version!r}: lensdist reads versions 1 and 2", field="version", line=1
         )
     lenses: list[_Lens] = []
+    cameras: list[_Camera] = []
     for child in root:
         if child.tag not in TOP_CHILDREN:
             raise FormatError(path, "unknown element", field=f"<{child.tag}>", line=ln(child))
         if child.tag == "camera":
-            crop = child.find("cropfactor")
-            if crop is not None:
-                _number(path, _text_of(crop), "camera/cropfactor", ln(crop))
+            crop_el = child.find("cropfactor")
+            crop = math.nan
+            if crop_el is not None:
+                crop = _number(path, _text_of(crop_el), "camera/cropfactor", ln(crop_el))
+            maker, _ = _default_name(child, "maker")
+            model, _ = _default_name(child, "model")
+            variant, _ = _default_name(child, "variant")
+            cameras.append(
+                _Camera(
+                    maker=maker,
+                    model=model,
+                    variant=variant or None,
+                    mounts=[_text_of(m) for m in child.findall("mount")],
+                    crop=crop,
+                    line=ln(child),
+                )
+            )
         elif child.tag == "lens":
             lenses.append(_parse_lens(child, path, ln))
-    return version, lenses
+    return version, lenses, cameras
 
 
 def _parse_lens(el: ET.Element, path: Path, ln: Any) -> _Lens:
     for c in el:
         if c.tag not in LENS_CHILDREN:
             raise FormatError(path, "unknown element in <lens>", field=f"<{c.tag}>", line=ln(c))
-    makers = [m for m in el.findall("maker") if m.get("lang") is None]
-    models = el.findall("model")
-    base = [m for m in models if m.get("lang") is None]
-    if not base or not _text_of(base[0]):
+    model, aliases = _default_name(el, "model")
+    if not model:
         raise FormatError(path, "a <lens> without a <model>", field="model", line=ln(el))
-    model = _text_of(base[0])
-    maker = _text_of(makers[0]) if makers else ""
-    aliases = [_text_of(m) for m in models if m.get("lang") is not None and _text_of(m)]
+    maker, maker_aliases = _default_name(el, "maker")
+    focal_range: tuple[float | None, float | None] = (None, None)
+    focal_el = el.find("focal")
+    if focal_el is not None:
+        lo = hi = None
+        for a, v in focal_el.attrib.items():
+            if a not in ("min", "max", "value"):
+                raise FormatError(path, "unknown attribute", field=f"focal/{a}", line=ln(focal_el))
+            x = _number(path, v, f"focal/{a}", ln(focal_el))
+            if a == "min":
+                lo = x
+            elif a == "max":
+                hi = x
+            else:
+                lo = hi = x
+        focal_range = (lo, hi)
     crop_el = el.find("cropfactor")
     crop_text = _text_of(crop_el) if crop_el is not None else "1"
     crop = _number(path, crop_text, "lens/cropfactor", ln(crop_el) if crop_el is not None else None)
@@ -315,6 +433,8 @@ def _parse_lens(el: ET.Element, path: Path, ln: Any) -> _Lens:
         center_text=center_text,
         type=_text_of(type_el) if type_el is not None else None,
         line=ln(el),
+        focal_range=focal_range,
+        maker_aliases=maker_aliases,
     )
     # The calibration attributes persist from one <calibration> to the next, as in
     # Lensfun's parser (pd->calib_attr is reset only at <lens>).
@@ -464,11 +584,22 @@ def _pitch(crop: float, aspect: float, unit_px: float) -> float:
     return half_short_mm / unit_px
 
 
-def _read(text: str, path: Path) -> dict[str, Camera]:
-    version, lenses = _parse(text, path)
+def _lens_name(maker: str, model: str) -> str:
+    """A lens's name in lensdist: Lensfun's model name, which selects it, with the maker
+    in front only where the model does not already contain it: "Canon EF 24-105mm …",
+    not "Canon Canon EF 24-105mm …"; "smc Pentax-DA …" (maker Pentax) as it is; a model
+    "8mm f/3.5 Fish-Eye CS" of maker Samyang as "Samyang 8mm f/3.5 Fish-Eye CS"."""
+    if not maker or _norm(maker) in _norm(model):
+        return model
+    return f"{maker} {model}"
+
+
+def _read(text: str, path: Path, size: tuple[int, int] | None = None) -> dict[str, Camera]:
+    version, lenses, cameras = _parse_all(text, path)
+    _no_distortion_at_all(_Db([(path, x) for x in lenses], [(path, c) for c in cameras]), path)
     out: dict[str, Camera] = {}
     for lens in lenses:
-        base = f"{lens.maker} {lens.model}".strip()
+        base = _lens_name(lens.maker, lens.model)
         for e in lens.entries:
             name = f"{base} @ {e.focal_text.strip()} mm"
             if name in out:
@@ -493,19 +624,37 @@ def _read(text: str, path: Path) -> dict[str, Camera]:
             }
             focal = e.real_focal if e.real_focal is not None else e.focal
             try:
-                out[name] = _entry_camera(
-                    lens.maker, lens.model, name, e.crop, e.aspect, lens.center, focal,
-                    e.model, e.terms, source,
-                )  # fmt: skip
+                if size is None:
+                    out[name] = _entry_camera(
+                        lens.maker, lens.model, name, e.crop, e.aspect, lens.center, focal,
+                        e.model, e.terms, source,
+                    )  # fmt: skip
+                else:
+                    # The image of the calibration camera (the entry's crop factor) at this
+                    # size, as Lensfun 0.3.4 corrects it with the file's terms.
+                    out[name] = _camera_at(
+                        lens.center, e.model, e.terms, focal, e.crop, e.aspect, size, e.crop,
+                        "0.3", name=name, source=source,
+                    )  # fmt: skip
             except ValueError as err:
                 raise FormatError(path, str(err), field="distortion", line=e.line) from None
     return out
 
 
+def _read_sized(text: str, path: Path, size: tuple[int, int]) -> dict[str, Camera]:
+    if min(size) < 2:
+        raise FormatError(path, f"an image of {size[0]} × {size[1]} pixels is too small")
+    return _read(text, path, size)
+
+
 # --- writing ----------------------------------------------------------------------------
 
 
-def _camera_from_source(src: Mapping[str, Any], name: str) -> Camera:
+def _camera_from_source(
+    src: Mapping[str, Any], name: str, size: tuple[int, int] | None = None
+) -> Camera:
+    """The camera ``ld.read`` gives for these file texts (at ``size``, as its sized
+    reader does, else at the nominal image)."""
     crop_t = src["calib_attrs"][0] or src["lens_crop"]
     aspect_t = src["calib_attrs"][1] or src["lens_aspect"]
     p = Path("<source>")
@@ -514,10 +663,14 @@ def _camera_from_source(src: Mapping[str, Any], name: str) -> Camera:
     focal = float(src["real_focal"] if src["real_focal"] is not None else src["focal"])
     terms = [float(t) for t in src["terms"]]
     family = {1: "poly3", 2: "poly5", 3: "ptlens"}[len(terms)]
+    crop, aspect = float(crop_t), _aspect(p, aspect_t, None)
+    if size is not None:
+        return _camera_at(
+            c, family, terms, focal, crop, aspect, size, crop, "0.3", name=name, source=src
+        )
     return _entry_camera(
-        src["maker"], src["model"], name, float(crop_t), _aspect(p, aspect_t, None), c, focal,
-        family, terms, src,
-    )  # fmt: skip
+        src["maker"], src["model"], name, crop, aspect, c, focal, family, terms, src
+    )
 
 
 def _steps(x: float) -> Iterable[float]:
@@ -566,7 +719,11 @@ def _entry_texts(cam: Camera) -> dict[str, Any]:
     src = cam.source
     if src is not None and {"terms", "maker", "model", "focal"} <= set(src):
         try:
-            if _camera_from_source(src, cam.name) == cam:
+            # At the nominal image, or at the size ld.read(..., image_size=) gave it.
+            if cam in (
+                _camera_from_source(src, cam.name),
+                _camera_from_source(src, cam.name, cam.size),
+            ):
                 return dict(src)
         except (ValueError, KeyError, TypeError, IndexError):
             pass
@@ -623,11 +780,10 @@ def _entry_texts(cam: Camera) -> dict[str, Any]:
 
 
 def _split_name(name: str) -> tuple[str, str]:
+    """Maker (the first word) and model (the whole name, as Lensfun's models name their
+    maker) of a camera named "X @ f mm"; reading them back gives the same name."""
     base = name.split(" @ ", 1)[0].strip() or "lensdist camera"
-    if " " in base:
-        maker, model = base.split(" ", 1)
-        return maker, model
-    return "lensdist", base
+    return base.split(" ", 1)[0], base
 
 
 def _write(cameras: Mapping[str, Camera]) -> str:
@@ -716,6 +872,7 @@ FORMATS: tuple[Format, ...] = (
         write=_write,
         represent=_represent,
         multi=True,
+        sized_read=_read_sized,
         summary=(
             "poly3/poly5/ptlens, distortion direction, r = 1 at half the short side of the "
             "calibration sensor (crop factor, aspect ratio), pixel centres from (0, 0)"
@@ -728,7 +885,67 @@ FORMATS: tuple[Format, ...] = (
 
 
 def _norm(s: str) -> str:
+    """Lensfun's `_lf_strcmp` equality: case and runs of white space ignored."""
     return " ".join(s.casefold().split())
+
+
+def _f32(x: float) -> float:
+    """``x`` as the C ``float`` Lensfun stores it in."""
+    return float(struct.unpack("f", struct.pack("f", x))[0])
+
+
+@dataclass(frozen=True)
+class LensfunLens:
+    """One ``<lens>`` of a Lensfun database, as ``lensfun_find_lens`` selects it."""
+
+    maker: str
+    """The maker Lensfun reports (the last untranslated ``<maker>``)."""
+    model: str
+    """The name Lensfun reports (the last untranslated ``<model>``): what selects it."""
+    crop_factor: float
+    """The calibration sensor's crop factor (``<cropfactor>``, default 1)."""
+    aspect: float
+    """The calibration sensor's aspect ratio, long over short side (default 1.5)."""
+    focal_range: tuple[float, float] | None
+    """(min, max) focal length in mm, for display: ``<focal>``, else the widest of the
+    name's "A-Bmm" or "Amm" and the distortion calibrations' focal lengths, after
+    `lfLens::GuessParameters` (which also counts the other calibrations and reads
+    teleconverter names: it differs for 3 of 1304 lenses of Lensfun 0.3.4's database);
+    None if there is nothing to go by."""
+    calibrated_focals: tuple[float, ...]
+    """The focal lengths (mm, ascending, each once) of the distortion entries Lensfun
+    interpolates between (those of the lens's first distortion model)."""
+    distortion_model: str | None
+    """"poly3", "poly5" or "ptlens" (the first model in the file), None without one."""
+    mounts: tuple[str, ...]
+    type: str | None
+    """``<type>`` (e.g. "fisheye"); None where the file gives none (rectilinear)."""
+    other_names: tuple[str, ...]
+    """Earlier untranslated and translated ``<model>`` names, which select it too."""
+    file: str
+    line: int | None
+
+
+@dataclass(frozen=True)
+class LensfunCamera:
+    """One ``<camera>`` of a Lensfun database, as ``lensfun_find_camera`` selects it."""
+
+    maker: str
+    """The maker as the file writes it (EXIF ``Make``, e.g. "NIKON CORPORATION")."""
+    model: str
+    """The model as the file writes it (EXIF ``Model``)."""
+    variant: str | None
+    mounts: tuple[str, ...]
+    crop_factor: float
+    file: str
+    line: int | None
+
+
+@dataclass
+class _Db:
+    lenses: list[tuple[Path, _Lens]]
+    cameras: list[tuple[Path, _Camera]]
+    by_place: dict[tuple[str, int | None], _Lens] = field(default_factory=dict)
 
 
 def _db_files(db: str | Path) -> list[Path]:
@@ -743,39 +960,237 @@ def _db_files(db: str | Path) -> list[Path]:
     return [p]
 
 
-def _load(db: str | Path) -> list[tuple[Path, _Lens]]:
+def _load(db: str | Path) -> _Db:
+    # A database is parsed once per state of its files (a batch looks up every photo;
+    # the key costs one scandir, not a parse).
+    key = _stamp(Path(db))
+    hit = _LOADED.get(key)
+    if hit is None:
+        hit = _load_files(db, _db_files(db))
+        if len(_LOADED) >= LOAD_CACHE_SIZE:
+            _LOADED.pop(next(iter(_LOADED)))
+        _LOADED[key] = hit
+    return hit
+
+
+def _stamp(p: Path) -> tuple[Any, ...]:
+    """The path and every file's size and modification time, or () if it is missing."""
+    try:
+        if p.is_dir():
+            with os.scandir(p) as it:
+                files = sorted(
+                    (e.name, e.stat().st_mtime_ns, e.stat().st_size)
+                    for e in it
+                    if e.name.endswith(".xml")
+                )
+            return (str(p.absolute()), True, *files)
+        st = p.stat()
+    except OSError:
+        return ()
+    return (str(p.absolute()), False, st.st_mtime_ns, st.st_size)
+
+
+#: How many databases (file sets) stay parsed.
+LOAD_CACHE_SIZE = 4
+_LOADED: dict[tuple[Any, ...], _Db] = {}
+
+
+def _load_files(db: str | Path, files: list[Path]) -> _Db:
     from ._io import _text
 
-    out: list[tuple[Path, _Lens]] = []
-    for f in _db_files(db):
+    out = _Db([], [])
+    for f in files:
         text = _text(f)
         if "<lensdatabase" not in text[:65536]:
             if Path(db).is_dir():
                 continue
             raise FormatError(f, "not a Lensfun database (no <lensdatabase>)")
-        out.extend((f, lens) for lens in _parse(text, f)[1])
+        _, lenses, cameras = _parse_all(text, f)
+        out.lenses.extend((f, lens) for lens in lenses)
+        out.cameras.extend((f, cam) for cam in cameras)
+        out.by_place.update(((str(f), lens.line), lens) for lens in lenses)
     return out
 
 
-def _match(lenses: list[tuple[Path, _Lens]], name: str, maker: str | None, db: Any) -> _Lens:
+#: Lensfun's crop-factor score of a lens for a camera (`_lf_lens_compare_score` in 0.3.4
+#: lens.cpp, `lfDatabase::MatchScore` in master): (the camera's crop over the lens's at
+#: least, score), first match wins; below 0.96 the lens is not offered at all.
+CROP_SCORES = ((1.41, 2), (1.31, 4), (1.21, 6), (1.11, 8), (1.01, 10), (1.0, 5), (0.96, 3))
+
+
+def _crop_score(camera_crop: float, lens_crop: float) -> int:
+    """Lensfun's score, in its float32 crop factors; 0: the lens is not for this camera."""
+    cam, lens = _f32(camera_crop), _f32(lens_crop)
+    for ratio, score in CROP_SCORES:
+        if cam >= lens * ratio:
+            return score
+    return 0
+
+
+def _guess_focal_range(lens: _Lens) -> tuple[float, float] | None:
+    lo, hi = lens.focal_range
+    if lo is not None and hi is not None and lo > 0 and hi > 0:
+        return (lo, hi)
+    found: list[float] = [e.focal for e in lens.entries]
+    m = re.search(r"(\d+(?:\.\d+)?)(?:\s*-\s*(\d+(?:\.\d+)?))?\s*mm", lens.model)
+    if m and not re.search("adapter|reducer|booster|extender|converter", lens.model):
+        found.append(float(m.group(1)))
+        found.append(float(m.group(2) or m.group(1)))
+    if not found:
+        return None
+    return (lo if lo else min(found), hi if hi else max(found))
+
+
+def _public_lens(f: Path, x: _Lens) -> LensfunLens:
+    family = x.entries[0].model if x.entries else None
+    focals = sorted({e.focal for e in x.entries if e.model == family})
+    return LensfunLens(
+        maker=x.maker,
+        model=x.model,
+        crop_factor=x.crop,
+        aspect=x.aspect,
+        focal_range=_guess_focal_range(x),
+        calibrated_focals=tuple(focals),
+        distortion_model=family,
+        mounts=tuple(x.mounts),
+        type=x.type,
+        other_names=tuple(x.aliases),
+        file=str(f),
+        line=x.line,
+    )
+
+
+def _where(f: Path, x: _Lens) -> str:
+    return f"{x.maker} / {x.model} (crop factor {x.crop_text}, {f.name}:{x.line})"
+
+
+def _find(
+    db: _Db,
+    name: str,
+    maker: str | None,
+    crop_factor: float | None,
+    where: Any,
+) -> tuple[Path, _Lens]:
+    """The lens Lensfun's `FindLenses` ranks first for ``name`` (see lensfun_find_lens)."""
+    lenses = db.lenses
     if maker is not None:
-        lenses = [(f, x) for f, x in lenses if _norm(x.maker) == _norm(maker)]
+        # Lensfun compares the maker with each of its names (`_lf_mlstrcmp`).
+        lenses = [
+            (f, x) for f, x in lenses if _norm(maker) in map(_norm, [x.maker, *x.maker_aliases])
+        ]
     exact = [(f, x) for f, x in lenses if x.model == name]
-    hits = exact or [
-        (f, x) for f, x in lenses if _norm(name) in (_norm(x.model), *map(_norm, x.aliases))
+    hits = exact or [(f, x) for f, x in lenses if _norm(x.model) == _norm(name)]
+    hits = hits or [(f, x) for f, x in lenses if _norm(name) in map(_norm, x.aliases)]
+    by = f" by {maker!r}" if maker else ""
+    if not hits:
+        raise FormatError(str(where), f"no lens named {name!r}{by}", field="lens")
+    if crop_factor is not None:
+        scored = [(_crop_score(crop_factor, x.crop), f, x) for f, x in hits]
+        fits = [t for t in scored if t[0] > 0]
+        if not fits:
+            crops = ", ".join(sorted({x.crop_text for _, x in hits}))
+            raise ValueError(
+                f"{name!r}{by} was calibrated at crop factor {crops}: Lensfun offers no "
+                f"calibration to a camera of a smaller crop factor {crop_factor:g} "
+                f"(it needs at least {CROP_SCORES[-1][0]} × the lens's)"
+            )
+        best = max(t[0] for t in fits)
+        hits = [(f, x) for s, f, x in fits if s == best]
+        # On equal scores Lensfun's list keeps its database order, which sorts one name by
+        # crop factor (`_lf_lens_compare`, to 0.01): the smallest crop factor comes first.
+        low = min(_f32(x.crop) for _, x in hits)
+        hits = [(f, x) for f, x in hits if int((_f32(x.crop) - low) * 100) == 0]
+    if len(hits) > 1:
+        listed = "; ".join(_where(f, x) for f, x in hits[:20])
+        makers = {_norm(x.maker) for _, x in hits}
+        if len({_f32(x.crop) for _, x in hits}) > 1:
+            hint = "give crop_factor= (the camera's)"
+        elif len(makers) > 1 and maker is None:
+            hint = "give maker="
+        else:
+            hint = "the database holds this lens twice: point db at one file"
+        raise FormatError(
+            str(where), f"{len(hits)} lenses match {name!r}{by}: {listed}; {hint}", field="lens"
+        )
+    return hits[0]
+
+
+def _no_distortion_at_all(db: _Db, where: Any) -> None:
+    if any(x.entries for _, x in db.lenses):
+        return
+    files = sorted({f.name for f, _ in db.lenses} | {f.name for f, _ in db.cameras})
+    held = f"{len(db.cameras)} cameras and {len(db.lenses)} lenses"
+    raise FormatError(
+        str(where),
+        f"no lens with a distortion calibration (it holds {held}"
+        + (f": {', '.join(files[:5])}{' …' if len(files) > 5 else ''})" if files else ")"),
+        field="lens",
+    )
+
+
+def lensfun_find_lens(
+    db: str | Path,
+    lens: str,
+    *,
+    maker: str | None = None,
+    crop_factor: float | None = None,
+) -> LensfunLens:
+    """The ``<lens>`` of a Lensfun database (a file or a folder of them) that Lensfun
+    selects for ``lens``.
+
+    ``lens`` is the name Lensfun reports (the last untranslated ``<model>``), matched
+    exactly, then ignoring case and runs of spaces (Lensfun's `_lf_strcmp`), then among
+    the lens's other names; ``maker`` narrows the search (case ignored). A lens name
+    calibrated at several crop factors (several ``<lens>`` entries, e.g. for full frame
+    and APS-C) is told apart by ``crop_factor``, the camera's, as Lensfun's `FindLenses`
+    does for a camera: a calibration is offered only to a camera of at least 0.96 × its
+    crop factor, and among those the best score of `CROP_SCORES` wins. Without
+    ``crop_factor`` such a name is ambiguous and the error lists the crop factors.
+    Errors: ``FormatError`` (no such lens, several) or ``ValueError`` (no calibration
+    for that crop factor)."""
+    if crop_factor is not None and not (math.isfinite(crop_factor) and crop_factor > 0):
+        raise ValueError(f"lensfun_find_lens: crop_factor must be positive, got {crop_factor!r}")
+    return _public_lens(*_find(_load(db), lens, maker, crop_factor, db))
+
+
+def lensfun_lenses(db: str | Path) -> tuple[LensfunLens, ...]:
+    """Every ``<lens>`` of a Lensfun database (a file or a folder of them), in file order;
+    each can be given to ``lensfun_camera`` as ``lens`` to use exactly that entry."""
+    return tuple(_public_lens(f, x) for f, x in _load(db).lenses)
+
+
+def lensfun_find_camera(db: str | Path, maker: str, model: str) -> LensfunCamera:
+    """The ``<camera>`` of a Lensfun database with this ``maker`` and ``model``, compared
+    as Lensfun's `lfDatabase::FindCameras` compares them (case and runs of white space
+    ignored), so that EXIF ``Make`` and ``Model`` find it. Several entries with one crop
+    factor give the first; different crop factors, or none, are a ``FormatError``."""
+    cams = _load(db).cameras
+    hits = [
+        (f, c) for f, c in cams if _norm(c.maker) == _norm(maker) and _norm(c.model) == _norm(model)
     ]
     if not hits:
-        raise FormatError(
-            str(db), f"no lens named {name!r}" + (f" by {maker!r}" if maker else ""), field="lens"
+        raise FormatError(str(db), f"no camera {maker!r} {model!r}", field="camera")
+    crops = {_f32(c.crop) for _, c in hits}
+    if len(crops) > 1:
+        listed = "; ".join(
+            f"{c.maker} / {c.model} {c.variant or ''} (crop factor {c.crop:g}, {f.name}:{c.line})"
+            for f, c in hits[:20]
         )
-    # The same lens in two files (or twice in one) with different data is ambiguous.
-    distinct = {(x.maker, x.model, x.line, str(f)) for f, x in hits}
-    if len(distinct) > 1:
-        listed = "; ".join(f"{x.maker} / {x.model} ({f.name}:{x.line})" for f, x in hits[:20])
         raise FormatError(
-            str(db), f"{len(hits)} lenses match {name!r}: {listed}; give maker=", field="lens"
+            str(db), f"{len(hits)} cameras {maker!r} {model!r} differ: {listed}", field="camera"
         )
-    return hits[0][1]
+    f, c = hits[0]
+    if not math.isfinite(c.crop):
+        raise FormatError(f, f"camera {c.maker!r} {c.model!r} has no <cropfactor>", line=c.line)
+    return LensfunCamera(
+        maker=c.maker,
+        model=c.model,
+        variant=c.variant,
+        mounts=tuple(c.mounts),
+        crop_factor=c.crop,
+        file=str(f),
+        line=c.line,
+    )
 
 
 def _hermite(y1: float | None, y2: float, y3: float, y4: float | None, t: float) -> float:
@@ -804,12 +1219,29 @@ def _real_focal_default(e: _Entry) -> float:
     return e.focal
 
 
+def _one_per_focal(entries: Sequence[_Entry]) -> list[_Entry]:
+    """The entries Lensfun 0.3.x keeps: `lfLens::AddCalibDistortion` (`_lf_addobj` with
+    `cmp_distortion`) lets a later entry at the same (float) focal length replace the
+    earlier one in its place; master keeps both."""
+    out: list[_Entry] = []
+    at: dict[float, int] = {}
+    for e in entries:
+        key = _f32(e.focal)
+        if key in at:
+            out[at[key]] = e
+        else:
+            at[key] = len(out)
+            out.append(e)
+    return out
+
+
 def interpolate_distortion(
-    entries: Sequence[_Entry], focal: float
+    entries: Sequence[_Entry], focal: float, *, one_per_focal: bool = False
 ) -> tuple[str, tuple[float, ...], float, _Entry | None]:
     """Lensfun's `InterpolateDistortion`: (model, terms, real focal, the exact entry or
-    None) at ``focal``."""
-    usable = list(entries)
+    None) at ``focal``; ``one_per_focal``: first drop the entries Lensfun 0.3.x replaces
+    (`_one_per_focal`)."""
+    usable = _one_per_focal(entries) if one_per_focal else list(entries)
     if not usable:
         raise ValueError("the lens has no poly3/poly5/ptlens distortion calibration")
     family = usable[0].model
@@ -863,7 +1295,7 @@ def interpolate_distortion(
 
 def lensfun_camera(
     db: str | Path,
-    lens: str,
+    lens: str | LensfunLens,
     focal: float,
     image_size: tuple[int, int],
     crop_factor: float,
@@ -873,10 +1305,13 @@ def lensfun_camera(
     """The camera of a ``image_size`` (w, h) image taken with ``lens`` at ``focal`` mm on
     a camera of ``crop_factor``, as Lensfun corrects it: ``distort_pixels`` of a pixel of
     the corrected image is the source position `lfModifier::ApplyGeometryDistortion`
-    gives (Lensfun ``semantics`` "master" or "0.3"; see ``lensdist.formats.lensfun``).
-    ``db`` is a database file or a folder of them; ``lens`` is matched by model name
-    (exactly, then ignoring case and spacing, then the translated names), ``maker``
-    narrows the search."""
+    gives. ``semantics``: "master" (Lensfun's development head), "0.3" (Lensfun 0.3.3 and
+    0.3.4, the release distributions and lensfunpy ship) or "0.3.2" (0.3.0 to 0.3.2); see
+    ``lensdist.formats.lensfun``. ``db`` is a database file or a folder of them; the lens
+    is selected as ``lensfun_find_lens(db, lens, maker=maker, crop_factor=crop_factor)``
+    selects it among the lenses with a distortion calibration, or ``lens`` is a
+    ``LensfunLens`` of ``db`` (from ``lensfun_find_lens`` or ``lensfun_lenses``), used as
+    it is."""
     if semantics not in SEMANTICS:
         raise ValueError(f"lensfun_camera: semantics must be one of {SEMANTICS}, got {semantics!r}")
     w, h = (int(v) for v in image_size)
@@ -884,27 +1319,91 @@ def lensfun_camera(
         raise ValueError(f"lensfun_camera: image_size must be at least 2 × 2, got {image_size!r}")
     if not (math.isfinite(focal) and focal > 0 and math.isfinite(crop_factor) and crop_factor > 0):
         raise ValueError("lensfun_camera: focal and crop_factor must be positive numbers")
-    found = _match(_load(db), lens, maker, db)
-    entries = found.entries
-    if semantics == "master":
-        # The calibration set: every entry lands in Calibrations[0], whose attributes are
-        # the lens's (lens.cpp, GetCalibrationSetForAttributes); it must fit the crop.
-        if crop_factor / found.crop < CROP_RATIO_MIN:
-            raise ValueError(
-                f"lensfun_camera: {found.model!r} was calibrated at crop factor {found.crop:g}; "
-                f"Lensfun master uses no calibration for a smaller crop factor {crop_factor:g}"
+    loaded = _load(db)
+    if isinstance(lens, LensfunLens):
+        picked = loaded.by_place.get((lens.file, lens.line))
+        if picked is None or picked.model != lens.model:
+            raise FormatError(str(db), f"{lens.model!r} ({lens.file}:{lens.line}) is not in it")
+        found = picked
+        if not found.entries:
+            raise FormatError(
+                lens.file, f"{lens.model!r} has no distortion calibration", line=lens.line
             )
-    try:
-        family, terms, real_focal, exact = interpolate_distortion(entries, float(focal))
-    except ValueError as e:
-        raise FormatError(str(db), f"{found.model!r}: {e}", field="lens") from None
+        if semantics == "master" and crop_factor / found.crop < CROP_RATIO_MIN:
+            # lfLens::InterpolateDistortion: no calibration set for a smaller crop factor.
+            raise ValueError(
+                f"lensfun_camera: {found.model!r} was calibrated at crop factor "
+                f"{found.crop:g}; Lensfun master uses no calibration for a smaller crop "
+                f"factor {crop_factor:g}"
+            )
+    else:
+        _no_distortion_at_all(loaded, db)
+        f, found = _find(loaded, lens, maker, crop_factor, db)
+        if not found.entries:
+            # Lensfun selects it all the same (and then corrects nothing); say which one
+            # would have a calibration.
+            others = [
+                x.crop_text
+                for _, x in loaded.lenses
+                if x.entries and _norm(x.model) == _norm(found.model) and x.maker == found.maker
+            ]
+            hint = (
+                f"; the same lens at crop factor {', '.join(others)} has one (pass "
+                "lens=ld.lensfun_find_lens(db, ..., crop_factor=that))"
+                if others
+                else ""
+            )
+            raise FormatError(
+                f,
+                f"{found.model!r} (crop factor {found.crop_text}), which Lensfun selects for "
+                f"crop factor {crop_factor:g}, has no distortion calibration{hint}",
+                field="lens",
+                line=found.line,
+            )
+    family, terms, real_focal, exact = interpolate_distortion(
+        found.entries, float(focal), one_per_focal=semantics != "master"
+    )
     cal_crop, cal_aspect = found.crop, found.aspect
     if semantics == "master" and exact is not None:
+        # An exact focal match keeps its own calibration attributes (lens.cpp).
         cal_crop, cal_aspect = exact.crop, exact.aspect
-    name = f"{found.maker} {found.model} @ {focal:g} mm".strip()
-    cxo, cyo = found.center
+    return _camera_at(
+        found.center, family, terms, real_focal if semantics == "master" else float(focal),
+        cal_crop, cal_aspect, (w, h), crop_factor, semantics,
+        name=f"{_lens_name(found.maker, found.model)} @ {focal:g} mm",
+        source={
+            "semantics": semantics,
+            "maker": found.maker,
+            "model": found.model,
+            "family": family,
+            "terms": terms,
+            "real_focal": real_focal,
+        },
+    )  # fmt: skip
+
+
+def _camera_at(
+    center: tuple[float, float],
+    family: str,
+    terms: Sequence[float],
+    f_mm: float,
+    cal_crop: float,
+    cal_aspect: float,
+    size_wh: tuple[int, int],
+    crop_factor: float,
+    semantics: str,
+    *,
+    name: str,
+    source: Mapping[str, Any] | None,
+) -> Camera:
+    """The camera of a ``size_wh`` image of a camera of ``crop_factor`` with these
+    calibration terms and sensor, as Lensfun ``semantics`` applies them."""
+    w, h = size_wh
+    cxo, cyo = center
     if semantics == "master":
-        extent = math.hypot(w - 1, h - 1)
+        # modifier.cpp: Width = w − 1 (pixel centres) for the centre, hypot(Width + 1,
+        # Height + 1) = hypot(w, h) (the outer rim) for the scale.
+        extent = math.hypot(w, h)
         unit = crop_factor * extent / (2 * cal_crop * math.hypot(cal_aspect, 1.0))
         half = min(w - 1, h - 1) / 2
         cx, cy = (w - 1) / 2 + half * cxo, (h - 1) / 2 + half * cyo
@@ -917,17 +1416,26 @@ def lensfun_camera(
             a, b, c = terms
             d = 1 - a - b - c
             mdl = build_model("radial", [1.0, c / d**2, b / d**3, a / d**4], "distortion")
-        f_mm = real_focal
     else:
-        size = min(w, h)
-        ar = max(w, h) / size
+        if semantics == "0.3":
+            # 0.3.3+ (commit 085aaeca): Width = w − 1, Height = h − 1, size = min of them,
+            # NormScale = 2 / size · coordinate_correction, centre Width / size + x.
+            ew, eh = w - 1, h - 1
+            size = min(ew, eh)
+            span = size
+        else:
+            # 0.3.0-0.3.2: Width = w, size = min(w, h), NormScale = 2 / (size − 1) · cc,
+            # centre (w / size + x) in units of (size − 1) / 2.
+            ew, eh = w, h
+            size = min(w, h)
+            span = size - 1
+        ar = max(ew, eh) / size
         cc = cal_crop / crop_factor * math.hypot(cal_aspect, 1.0) / math.hypot(ar, 1.0)
-        unit = (size - 1) / (2 * cc)
-        cx = (w / size + cxo) * (size - 1) / 2
-        cy = (h / size + cyo) * (size - 1) / 2
+        unit = span / (2 * cc)
+        cx = (ew / size + cxo) * span / 2
+        cy = (eh / size + cyo) * span / 2
         extent = math.hypot(w, h)
         mdl = build_model(family, list(terms), "distortion")
-        f_mm = float(focal)
     pitch = DIAGONAL_35MM / crop_factor / extent
     return Camera(
         size=(w, h),
@@ -941,8 +1449,17 @@ def lensfun_camera(
         pixel_pitch_mm=(pitch, pitch),
         name=name,
         convention="lensfun",
-        source={"semantics": semantics, "family": family, "terms": terms, "real_focal": real_focal},
+        source=source,
     )
 
 
-__all__ = ["FORMATS", "interpolate_distortion", "lensfun_camera"]
+__all__ = [
+    "FORMATS",
+    "LensfunCamera",
+    "LensfunLens",
+    "interpolate_distortion",
+    "lensfun_camera",
+    "lensfun_find_camera",
+    "lensfun_find_lens",
+    "lensfun_lenses",
+]

@@ -68,7 +68,11 @@ read.
 
 **Representation** (`ld.convert(camera, "metashape")`): exact when the camera is a Brown
 distortion model with k ≤ 4, p ≤ 4 (any units one scale from normalized); otherwise a
-least-squares fit of k1..k4, p1, p2 over the whole frame, with its fidelity.
+fit of k1..k4, p1, p2 over the whole frame, with its fidelity: by its max error (the
+least-squares fit refined), or by least squares with `criterion="lsq"` (`--criterion lsq`).
+A Nikon D300's PhotoModeler report at 4288 × 2848 (Drap & Lefèvre's Sec. 5.1 bridge)
+converts at 0.0052 px max (least squares: 0.0125 px, past `lensdist convert`'s default
+`--max-error` 0.01).
 """
 
 from __future__ import annotations

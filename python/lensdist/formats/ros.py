@@ -20,7 +20,14 @@ unchanged), so it is read as it is (skew = K[0,1]). D is OpenCV's vector in its 
 * ``equidistant`` (and ROS 2's ``fisheye``): k1..k4 of OpenCV's fisheye model
   (Kannala–Brandt).
 
-An empty D is a camera without distortion (a pinhole camera is written so).
+Real files also hold other counts: a ``rational_polynomial`` D of 5 values (a camera's
+``camera_info`` echoed from its driver, as in the fixture from zengletian1491/rgbd_tm).
+``image_geometry`` (``PinholeCameraModel``, for plumb_bob and rational_polynomial alike)
+hands D to OpenCV whatever its length, and OpenCV takes 4, 5, 8, 12 or 14 values: such a
+D is read as those OpenCV coefficients — what ROS computes with — with a warning and
+``source["note"]`` saying so, and written back with the model name and count read while
+the camera is unchanged. Other counts are refused. An empty D is a camera without
+distortion (a pinhole camera is written so).
 
 **Kept**: R and P (the rectification and the projection of the rectified image) are
 not part of the lens; they are kept in ``source`` and written back unchanged while the
@@ -42,6 +49,7 @@ from __future__ import annotations
 
 import json
 import re
+import warnings
 from collections.abc import Mapping
 from dataclasses import replace
 from pathlib import Path
@@ -72,6 +80,8 @@ from .opencv import (
 
 PLUMB_BOB_LENGTHS = (4, 5)
 RATIONAL_LENGTHS = (8,)
+#: What ``image_geometry`` accepts for either model: it passes D to OpenCV unchanged.
+OPENCV_LENGTHS = (4, 5, 8, 12, 14)
 FISHEYE_MODELS = ("equidistant", "fisheye")
 
 
@@ -121,6 +131,7 @@ def _read(text: str, path: Path) -> dict[str, Camera]:
     d = _matrix(root, "distortion_coefficients", path, None)
     dline = line_of(root, "distortion_coefficients")
     model: Model | None = None
+    note = ""
     if dm not in ("plumb_bob", "rational_polynomial", *FISHEYE_MODELS):
         raise FormatError(
             path,
@@ -134,13 +145,21 @@ def _read(text: str, path: Path) -> dict[str, Camera]:
             model = kannala_brandt(d, path, "distortion_coefficients", dline)
         else:
             lengths = PLUMB_BOB_LENGTHS if dm == "plumb_bob" else RATIONAL_LENGTHS
-            if len(d) not in lengths:
+            if len(d) not in OPENCV_LENGTHS:
                 raise FormatError(
                     path,
-                    f"{dm} has {' or '.join(map(str, lengths))} coefficients, got {len(d)}",
+                    f"{dm} has {' or '.join(map(str, lengths))} coefficients (image_geometry "
+                    f"passes OpenCV's 4, 5, 8, 12 or 14), got {len(d)}",
                     field="distortion_coefficients",
                     line=dline,
                 )
+            if len(d) not in lengths:
+                note = (
+                    f"{path}:{dline}: {dm} with {len(d)} coefficients (it has "
+                    f"{' or '.join(map(str, lengths))}): read as OpenCV's {len(d)} "
+                    "coefficients, as image_geometry hands D to OpenCV"
+                )
+                warnings.warn(note, stacklevel=2)
             model = Brown.from_opencv(d)
     for key, shape in (("rectification_matrix", (3, 3)), ("projection_matrix", (3, 4))):
         if key in root:
@@ -148,9 +167,12 @@ def _read(text: str, path: Path) -> dict[str, Camera]:
     source: dict[str, Any] = {
         "format": "ros",
         "distortion_model": dm,
+        "n_coeffs": len(d),
         "R": _raw(root, "rectification_matrix"),
         "P": _raw(root, "projection_matrix"),
     }
+    if note:
+        source["note"] = note
     try:
         cam = Camera(
             size=(width, height),
@@ -207,9 +229,19 @@ def _write(cameras: Mapping[str, Camera]) -> str:
             cam = cam.with_units("normalized")
         except ValueError as e:
             raise NotRepresentable(str(e)) from None
-    dm, d = _distortion(cam)
     src = cam0.source or {}
     same = src.get("format") == "ros" and src.get("as_read") == cam0
+    read_dm, n = src.get("distortion_model"), src.get("n_coeffs")
+    if (
+        same
+        and isinstance(cam.model, Brown)
+        and read_dm in ("plumb_bob", "rational_polynomial")
+        and isinstance(n, int)
+    ):
+        # As read: a rational_polynomial D of 5 stays 5 (the same map, ROS's own words).
+        dm, d = str(read_dm), opencv_vector(cam.model, (n,))
+    else:
+        dm, d = _distortion(cam)
     if same and src.get("distortion_model") == "fisheye" and dm == "equidistant":
         dm = "fisheye"
     k = [cam.fx, cam.skew, cam.cx, 0.0, cam.fy, cam.cy, 0.0, 0.0, 1.0]

@@ -206,3 +206,55 @@ def orientation(block: bytes | None) -> int | None:
     except ValueError:
         return None
     return tv[1] if tv is not None and isinstance(tv[1], int) else None
+
+
+# --- the lens of a photo ---------------------------------------------------------------
+
+#: The tags a per-photo lens lookup reads (EXIF 2.32, Tables 4 and 7): Make and Model in
+#: the first IFD; FocalLength, FocalLengthIn35mmFilm, LensMake and LensModel in the Exif
+#: IFD.
+MAKE, MODEL = 271, 272
+FOCAL_LENGTH, FOCAL_LENGTH_35MM, LENS_MAKE, LENS_MODEL = 37386, 41989, 42035, 42036
+
+
+def _text(value: Any) -> str | None:
+    """An ASCII tag as text: NUL padding and spaces stripped, empty → None."""
+    if isinstance(value, bytes):
+        value = value.decode("utf-8", "replace")
+    if not isinstance(value, str):
+        return None
+    text = value.replace("\0", " ").strip()
+    return text or None
+
+
+def _positive(value: Any) -> float | None:
+    """A RATIONAL or SHORT tag as a positive float; 0 (EXIF's "unknown"), 0/0 and
+    anything else → None."""
+    if isinstance(value, tuple):
+        value = value[0] if len(value) == 1 else None
+    try:
+        v = float(value)
+    except (TypeError, ValueError, ZeroDivisionError):
+        return None
+    return v if v > 0 and v == v and v != float("inf") else None
+
+
+def lens_tags(block: bytes | None) -> dict[str, Any]:
+    """The lens tags of an EXIF byte block: ``make``, ``model``, ``lens_make``,
+    ``lens_model`` (text or None) and ``focal_length``, ``focal_length_35mm`` (mm, or
+    None where absent or 0). An unreadable block raises ``ValueError``."""
+    out: dict[str, Any] = dict.fromkeys(
+        ("make", "model", "lens_make", "lens_model", "focal_length", "focal_length_35mm")
+    )
+    if not block:
+        return out
+    ex = parse(block)
+    ifd0 = ex.ifd0.tags
+    sub = ex.exif.tags if ex.exif is not None else {}
+    out["make"] = _text(ifd0.get(MAKE, (0, None))[1])
+    out["model"] = _text(ifd0.get(MODEL, (0, None))[1])
+    out["lens_make"] = _text(sub.get(LENS_MAKE, (0, None))[1])
+    out["lens_model"] = _text(sub.get(LENS_MODEL, (0, None))[1])
+    out["focal_length"] = _positive(sub.get(FOCAL_LENGTH, (0, None))[1])
+    out["focal_length_35mm"] = _positive(sub.get(FOCAL_LENGTH_35MM, (0, None))[1])
+    return out

@@ -10,12 +10,18 @@ that was interrupted, rerun, resumes where it stopped.
 
 The cameras come from an ``ld.Camera``, a camera file, or a project that maps images to
 cameras (Metashape's ``cameras.xml``, a COLMAP model folder or its ``cameras.txt`` with
-``images.txt`` beside it, Pix4D's ``calibrated_camera_parameters.txt``). The camera of
-the output images is written beside them (docs/images.md, "Image files and batches").
+``images.txt`` beside it, Pix4D's ``calibrated_camera_parameters.txt``). What differs per
+tool stays in its formats module: COLMAP names images by their path under the image
+folder (``left/0001.png``), so with a COLMAP project a folder stands for the model's
+images under it and each output keeps that name (``formats.colmap.colmap_image_files``).
+The camera of the output images is written beside them once an image is (docs/images.md,
+"Image files and batches").
 """
 
 from __future__ import annotations
 
+import contextlib
+import functools
 import math
 import os
 import re
@@ -38,8 +44,9 @@ from .files import IMAGE_EXTENSIONS, ImageFileError, image_format, read_image, w
 from .remap import BORDERS, INTERPOLATIONS, distort_image, resolve_new_camera, undistort_image
 
 #: Images in flight at once by default, at most: each holds its input and its output
-#: (about 150 MB for 24 MP RGB), and past four the decoders, the encoders and the
-#: kernel's own threads, which all release the GIL, already keep the cores busy.
+#: (a 24 MP RGB JPEG peaks at 170 MB: docs/images.md, "Memory"), and past four the
+#: decoders, the encoders and the kernel's own threads, which all release the GIL,
+#: already keep the cores busy.
 MAX_DEFAULT_JOBS = 4
 FITS = ("same", "crop", "full")
 #: The output camera's format where the input's cannot be written (or there is none).
@@ -116,6 +123,8 @@ def process_image(task: ImageTask) -> ImageOutcome:
             return ImageOutcome(task.source, task.output, "skipped")
         image_format(task.output)  # an unwritable ending fails before any work
         image, meta = read_image(task.source)
+        # A project's image names may hold folders (COLMAP: left/0001.png): so do outputs.
+        os.makedirs(os.path.dirname(task.output) or ".", exist_ok=True)
         _check_size(task, image, meta)
         kw: dict[str, Any] = dict(
             interpolation=task.interpolation,
@@ -127,6 +136,7 @@ def process_image(task: ImageTask) -> ImageOutcome:
             out = undistort_image(image, task.camera, task.new_camera, **kw)
         else:
             out = distort_image(image, task.camera, task.new_camera, **kw)
+        del image  # not held while the encoder copies the output (docs/images.md, memory)
         write_image(task.output, out, meta)
     except Exception as e:
         return ImageOutcome(
@@ -185,23 +195,51 @@ class _Source:
     """Where the images' cameras come from: one camera for all, or a project's mapping
     from image names to cameras."""
 
-    kind: str  # "camera", "colmap", "metashape", "pix4d"
+    kind: str  # "camera", "colmap", "metashape", "pix4d", "per-image"
     camera: Camera | None = None
     by_image: dict[str, Camera] = field(default_factory=dict)
     path: Path | None = None
     format: str | None = None
     colmap_dir: Path | None = None
+    #: A per-image source (``ld.LensfunPhotos``): ``image_camera(path)`` gives each
+    #: image's camera or raises ``ImageFileError``; its ``notes`` go into the result.
+    per_image: Any = None
+    #: For a project whose image names are paths relative to an image folder (COLMAP's,
+    #: subfolders included), its formats module's hook: folder → {name: file}. A folder
+    #: given with such a project stands for those files, and each output keeps its name.
+    files: Callable[[Path], dict[str, Path]] | None = None
 
     def lookup(self, image: str) -> Camera:
         if self.camera is not None:
             return self.camera
-        return _match(self, image)
+        if self.per_image is not None:
+            cam: Camera = self.per_image.image_camera(image)
+            self.by_image[image] = cam
+            return cam
+        return self.by_image[_match(self, image)[0]]
+
+    def output_name(self, image: str) -> str:
+        """The output's path relative to the output folder: the project's name of
+        ``image`` where names are paths (``files``: COLMAP's ``left/0001.png``), else the
+        file's own name."""
+        if self.files is not None:
+            try:
+                name, by_tail = _match(self, image)
+            except ImageFileError:
+                pass  # lookup says why
+            else:
+                rel = PurePath(name.replace("\\", "/"))
+                # A name that climbs out of the output folder keeps the file's own name.
+                if by_tail and not rel.is_absolute() and ".." not in rel.parts:
+                    return rel.as_posix()
+        return os.path.basename(image)
 
 
-def _match(src: _Source, image: str) -> Camera:
-    """The project camera of ``image``: the listed name that is the longest tail of its
-    path (COLMAP's "sub dir/a.jpg", Metashape's "a.jpg"), else the one whose stem is the
-    file's stem (Metashape labels without an ending: "DSC_0001" for DSC_0001.JPG)."""
+def _match(src: _Source, image: str) -> tuple[str, bool]:
+    """The project's name of ``image`` and whether it is a tail of the image's path: the
+    listed name that is the longest tail of its path (COLMAP's "sub dir/a.jpg",
+    Metashape's "a.jpg"), else the one whose stem is the file's stem (Metashape labels
+    without an ending: "DSC_0001" for DSC_0001.JPG)."""
     parts = PurePath(os.path.abspath(image)).parts
     stem = PurePath(image).stem
     best: list[tuple[int, str]] = []
@@ -220,7 +258,7 @@ def _match(src: _Source, image: str) -> Camera:
         ]
     cams = {id(src.by_image[n]): src.by_image[n] for n in names}
     if len(cams) == 1:
-        return next(iter(cams.values()))
+        return names[0], bool(best)
     where = f"{src.path}"
     if not names:
         listed = list(src.by_image)
@@ -232,13 +270,15 @@ def _match(src: _Source, image: str) -> Camera:
 
 
 def _source(camera_or_project: Any) -> _Source:
-    from ..formats.colmap import colmap_image_cameras
+    from ..formats.colmap import colmap_image_cameras, colmap_image_files
     from ..formats.metashape import metashape_image_cameras
     from ..formats.pix4d import pix4d_image_cameras
 
     if isinstance(camera_or_project, Camera):
         fmt = (camera_or_project.source or {}).get("format")
         return _Source("camera", camera=camera_or_project, format=fmt)
+    if callable(getattr(camera_or_project, "image_camera", None)):
+        return _Source("per-image", per_image=camera_or_project)
     if not isinstance(camera_or_project, str | os.PathLike):
         raise TypeError(
             "camera_or_project: expected an ld.Camera or the path of a camera or project "
@@ -249,7 +289,14 @@ def _source(camera_or_project: Any) -> _Source:
     if p.is_dir():
         # A COLMAP model folder; its cameras file may be text or binary.
         fmt = "colmap" if (p / "cameras.txt").exists() else "colmap-bin"
-        return _Source("colmap", by_image=colmap_image_cameras(p), path=p, format=fmt, colmap_dir=p)
+        return _Source(
+            "colmap",
+            by_image=colmap_image_cameras(p),
+            path=p,
+            format=fmt,
+            colmap_dir=p,
+            files=functools.partial(colmap_image_files, p),
+        )
     if "#" in spec and not p.exists():
         from ..formats._io import read
 
@@ -272,6 +319,7 @@ def _source(camera_or_project: Any) -> _Source:
             path=p,
             format=f.name,
             colmap_dir=p.parent,
+            files=functools.partial(colmap_image_files, p.parent),
         )
     if len(cams) > 1:
         raise FormatError(
@@ -297,9 +345,9 @@ def _project_cameras(src: _Source) -> dict[str, Camera]:
     return out
 
 
-def _fitted(camera: Camera, spec: Any) -> Camera:
-    """The pinhole camera of the undistorted images."""
-    return resolve_new_camera(camera, spec, "new_camera")
+def _fitted(camera: Camera, spec: Any, interpolation: str) -> Camera:
+    """The pinhole camera of the undistorted images (a crop for ``interpolation``'s taps)."""
+    return resolve_new_camera(camera, spec, "new_camera", interpolation)
 
 
 # --- the batch ------------------------------------------------------------------------
@@ -411,19 +459,86 @@ def _colmap_images(
     return ("\n".join(out) + "\n").encode("utf-8", "surrogateescape"), bad
 
 
-def _write_camera_files(files: list[tuple[str, bytes]], overwrite: bool) -> None:
+def _check_camera_files(files: list[tuple[str, bytes]], overwrite: bool) -> None:
+    """Refuses an existing camera file that describes other cameras (unless
+    ``overwrite``): the images beside it were made for it."""
     for path, data in files:
         if not overwrite and os.path.exists(path):
             with open(path, "rb") as fh:
                 if fh.read() != data:
                     raise ValueError(
                         f"{path} exists and describes other output cameras (the images "
-                        "there were made for it): use overwrite=True (--overwrite) or "
-                        "another output folder"
+                        "there were made for it): use overwrite=True or another output "
+                        "folder"
                     )
-            continue
+
+
+def _write_camera_files(files: list[tuple[str, bytes]], overwrite: bool) -> None:
+    for path, data in files:
+        if not overwrite and os.path.exists(path):
+            continue  # the same content (_check_camera_files)
         with atomic_write(path, "wb") as fb:
             fb.write(data)
+
+
+def _inputs(
+    paths: Any, src: _Source
+) -> tuple[list[str], list[str], dict[int, str], dict[int, str], list[str]]:
+    """The input files, their outputs' paths relative to the output folder, the project's
+    names of those found under them and the reasons of those that are missing (both by
+    index), and notes. A folder given with a project whose names are paths (COLMAP)
+    stands for the project's images under it, subfolders included, each output under its
+    name; otherwise for its own image files."""
+    items = [paths] if isinstance(paths, str | os.PathLike) else list(paths)
+    files: list[str] = []
+    rels: list[str] = []
+    named: dict[int, str] = {}
+    missing: dict[int, str] = {}
+    notes: list[str] = []
+    for item in items:
+        p = os.fspath(item)
+        if src.files is None or not os.path.isdir(p):
+            for f in image_paths(p):
+                files.append(f)
+                rels.append(src.output_name(f))
+            continue
+        listed = src.files(Path(p))
+        listing = src.colmap_dir / "images.txt" if src.colmap_dir else src.path
+        here = {n for n, f in listed.items() if f.is_file()}
+        if listed and not here:
+            raise ValueError(
+                f"{p}: none of the {len(listed)} images of {listing} (e.g. "
+                f"{sorted(listed)[:3]}) is in it: give the folder the project's image names "
+                "are relative to (COLMAP's --image_path)"
+            )
+        for name in sorted(listed):
+            if name not in here:
+                missing[len(files)] = f"{listed[name]}: listed in {listing}, not found"
+            named[len(files)] = name
+            files.append(os.fspath(listed[name]))
+            rels.append(name.replace("\\", "/"))
+        known = {os.path.normcase(os.path.abspath(f)) for f in listed.values()}
+        extra = [f for f in _image_tree(p) if os.path.normcase(os.path.abspath(f)) not in known]
+        if extra:
+            notes.append(
+                f"{len(extra)} image file(s) under {p} are not in {listing} (e.g. "
+                f"{extra[:3]}): left out"
+            )
+    return files, rels, named, missing, notes
+
+
+def _image_tree(folder: str) -> list[str]:
+    """The JPEG, PNG and TIFF files under ``folder`` and its subfolders (hidden ones left
+    out), sorted."""
+    out: list[str] = []
+    for root, dirs, names in os.walk(folder):
+        dirs[:] = sorted(d for d in dirs if not d.startswith("."))
+        out.extend(
+            os.path.join(root, n)
+            for n in sorted(names)
+            if not n.startswith(".") and os.path.splitext(n)[1].lower() in IMAGE_EXTENSIONS
+        )
+    return out
 
 
 def _run_local(
@@ -513,17 +628,18 @@ def _batch(
         )
     if camera_format is not None:
         get(camera_format)  # an unknown name fails before any work
-    files = image_paths(paths)
-    if not files:
-        raise ValueError("no images: give image files or folders holding JPEG, PNG or TIFF")
     out = os.fspath(out_dir)
     if os.path.exists(out) and not os.path.isdir(out):
         raise ValueError(f"{out}: the output folder is a file")
     src = _source(camera_or_project)
+    files, rels, named, missing, notes = _inputs(paths, src)
+    if not files:
+        raise ValueError("no images: give image files or folders holding JPEG, PNG or TIFF")
 
-    # Outputs under the inputs' names: two inputs of one name, or an output that is its
-    # input, are refused before anything is written.
-    outputs = [os.path.join(out, os.path.basename(f)) for f in files]
+    # Outputs under the inputs' names (a project's names where they are paths): two
+    # inputs of one name, or an output that is its input, are refused before anything
+    # is written.
+    outputs = [os.path.join(out, rel) for rel in rels]
     seen: dict[str, str] = {}
     for f, o in zip(files, outputs, strict=True):
         key = os.path.normcase(os.path.abspath(o))
@@ -539,7 +655,7 @@ def _batch(
 
     def new_for(cam: Camera) -> Camera:
         if cam not in news:
-            news[cam] = _fitted(cam, new_camera)
+            news[cam] = _fitted(cam, new_camera, interpolation)
         return news[cam]
 
     cpu = os.cpu_count() or 1
@@ -554,8 +670,13 @@ def _batch(
     tasks: list[ImageTask | None] = []
     early: dict[int, ImageOutcome] = {}
     for i, (f, o) in enumerate(zip(files, outputs, strict=True)):
+        if i in missing:
+            early[i] = ImageOutcome(f, o, "failed", missing[i])
+            tasks.append(None)
+            continue
         try:
-            cam = src.lookup(f)
+            # A project image found under its name needs no matching.
+            cam = src.by_image[named[i]] if i in named else src.lookup(f)
         except ImageFileError as e:
             early[i] = ImageOutcome(f, o, "failed", one_line(e, f))
             tasks.append(None)
@@ -577,13 +698,14 @@ def _batch(
             )
         )
 
-    # The cameras of the outputs, beside them, before the images (an interrupted batch
-    # has them too; a rerun with other cameras is refused instead of mixing the two).
+    # The cameras of the outputs, beside them: a rerun with other cameras is refused
+    # before any image is written, instead of mixing the two; they are written once an
+    # image is (a batch where every image failed leaves no camera describing nothing).
     os.makedirs(out, exist_ok=True)
     project = _project_cameras(src)
     out_cams = {n: new_for(c) if undistort else c for n, c in project.items()}
     cam_files = _camera_files(src, out_cams, camera_format, out)
-    notes: list[str] = []
+    notes += list(getattr(src.per_image, "notes", ()))
     colmap_out = src.kind == "colmap" and (camera_format or src.format) in ("colmap", "colmap-bin")
     if colmap_out:
         data, bad = _colmap_images(
@@ -594,15 +716,22 @@ def _batch(
             notes.append(
                 f"{bad} 2-D point(s) of images.txt have no ideal position: kept as they were"
             )
-    _write_camera_files(cam_files, overwrite)
-    if colmap_out:
-        assert src.colmap_dir is not None
-        points = src.colmap_dir / "points3D.txt"
-        target = os.path.join(out, "points3D.txt")
-        if points.exists() and (overwrite or not os.path.exists(target)):
-            with atomic_write(target, "wb") as fb, open(points, "rb") as fin:
-                shutil.copyfileobj(fin, fb)
-            cam_files.append((target, b""))
+    _check_camera_files(cam_files, overwrite)
+    written_cams: list[str] = []
+
+    def write_cameras() -> None:
+        if written_cams or not any(r is not None and r.status != "failed" for r in outcomes):
+            return
+        _write_camera_files(cam_files, overwrite)
+        written_cams.extend(p for p, _ in cam_files)
+        if colmap_out:
+            assert src.colmap_dir is not None
+            points = src.colmap_dir / "points3D.txt"
+            target = os.path.join(out, "points3D.txt")
+            if points.exists() and (overwrite or not os.path.exists(target)):
+                with atomic_write(target, "wb") as fb, open(points, "rb") as fin:
+                    shutil.copyfileobj(fin, fb)
+                written_cams.append(target)
 
     outcomes: list[ImageOutcome | None] = [early.get(i) for i in range(len(tasks))]
     work = [(i, t) for i, t in enumerate(tasks) if t is not None]
@@ -626,8 +755,14 @@ def _batch(
             run_on_client(client, todo, done)
         else:
             _run_local(todo, n_jobs, done)
+    except BaseException:
+        # An interrupted batch still describes the images it wrote.
+        with contextlib.suppress(Exception):
+            write_cameras()
+        raise
     finally:
         bar.close()
+    write_cameras()
 
     # Reported under the paths as given, in their order, whatever order they finished in.
     final = [(f, o, r) for f, o, r in zip(files, outputs, outcomes, strict=True) if r]
@@ -635,7 +770,7 @@ def _batch(
         written=tuple(o for _, o, r in final if r.status == "written"),
         skipped=tuple(o for _, o, r in final if r.status == "skipped"),
         failed=tuple((f, r.error) for f, _, r in final if r.status == "failed"),
-        cameras=tuple(p for p, _ in cam_files),
+        cameras=tuple(written_cams),
         seconds=time.perf_counter() - start,
         notes=tuple(notes),
     )
@@ -663,13 +798,18 @@ def undistort_images(
     ``camera_or_project``: an ``ld.Camera``, a camera file (``FILE#NAME`` for one of
     several), or a project mapping images to cameras (Metashape ``cameras.xml``, a COLMAP
     model folder or its ``cameras.txt`` beside ``images.txt``, Pix4D's
-    ``calibrated_camera_parameters.txt``). ``new_camera``: "same" (the camera's K, no
-    distortion), "crop" or "full" (``ld.new_camera``), or a pinhole ``ld.Camera``.
+    ``calibrated_camera_parameters.txt``), or a per-image source (``ld.LensfunPhotos``:
+    each photo's Lensfun camera from its EXIF). With a COLMAP project a folder of
+    ``paths`` is COLMAP's image folder: the model's images under it, subfolders included,
+    each written under its ``images.txt`` name (``out_dir/left/0001.png``).
+    ``new_camera``: "same" (the camera's K, no distortion), "crop" or "full"
+    (``ld.new_camera``; the crop for ``interpolation``'s taps), or a pinhole
+    ``ld.Camera``.
 
     An existing output is skipped unless ``overwrite`` (so a rerun resumes); an image
     that fails is listed in ``failed`` and the rest go on. The pinhole camera of the
-    outputs is written beside them in ``camera_format`` (default: the input's format when
-    writable, else opencv-yaml). ``jobs`` images at once on threads (default
+    outputs is written beside them, once an image is, in ``camera_format`` (default: the
+    input's format when writable, else opencv-yaml). ``jobs`` images at once on threads (default
     min(4, cores)), each resampled on ``threads_per_job`` threads (default cores / jobs);
     ``client``: a ``dask.distributed.Client`` that runs one task per image instead.
     ``progress``: a tqdm bar (images/s, ETA) on stderr."""

@@ -3,14 +3,25 @@ metadata a photograph carries (EXIF, ICC profile, XMP, resolution) kept through 
 trip. docs/images.md ("Image files and batches") lists what each format keeps.
 
 * JPEG and PNG go through Pillow; TIFF through tifffile (uint8, uint16 and float32, 1 to 4
-  channels), falling back to Pillow or OpenCV for compressions tifffile cannot decode
-  without ``imagecodecs`` (LZW, which OpenCV writes by default).
+  channels), which decodes LZW (OpenCV's default) and JPEG with ``imagecodecs`` (a
+  dependency; none, Deflate, LZMA and PackBits it decodes itself). Without it, reading
+  falls back to Pillow (whose TIFF reader applies the Orientation tag on load: undone
+  here, see :func:`_stored`) or OpenCV (only for Orientation 1: OpenCV 5.1's reader
+  turns 2-4 and fails on 5-8).
+* CMYK JPEG and TIFF files read as their four ink channels (``ImageMeta.cmyk``) and are
+  written back as CMYK: resampling is per channel, so undistortion needs no colour
+  conversion.
 * Pillow reads a 16-bit colour PNG as 8 bits without a word. Such files are refused
   unless OpenCV is installed (which reads them exactly), and written by a small encoder
   here (PNG's format is plain zlib), so 16-bit colour is never truncated silently.
-* The pixels are the stored ones: EXIF Orientation is kept as a tag, not applied, since a
-  calibration describes the sensor's pixel grid and viewers rotate the result alike.
-* Writes are atomic (a temporary file beside the target, fsynced, then renamed).
+* The pixels are the stored ones, whatever the decoder: EXIF Orientation is kept as a
+  tag, not applied, since a calibration describes the sensor's pixel grid and viewers
+  rotate the result alike.
+* A large image is copied out of Pillow a band of rows at a time, so that reading holds
+  the decoded image once in Pillow and once in NumPy, not a third time in between
+  (``np.array(image)`` goes through a whole ``bytes`` copy).
+* Writes are atomic (a temporary file beside the target, fsynced, then renamed); the
+  next write of a target removes what a killed write of it left (``lensdist._atomic``).
 """
 
 from __future__ import annotations
@@ -52,6 +63,9 @@ PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 PNG_COLOUR = {1: 0, 2: 4, 3: 2, 4: 6}
 ZLIB_LEVEL = 6
 INCH_CM = 2.54
+ORIENTATION_TAG = 274
+#: Bytes per band of rows copied out of Pillow (see the module docstring).
+BAND_BYTES = 1 << 20
 
 
 class ImageFileError(ValueError):
@@ -82,7 +96,9 @@ class ImageMeta:
     TIFF); ``icc_profile`` and ``xmp`` the raw bytes; ``dpi`` the resolution; ``text``
     PNG's text chunks and ``comment`` JPEG's COM segment; ``jpeg`` the encoding of a JPEG
     input; ``compression`` a TIFF input's compression ("none", "zlib", "lzma", or the
-    name of another tifffile compression)."""
+    name of another tifffile compression); ``cmyk`` that the four channels are cyan,
+    magenta, yellow and black (a CMYK JPEG or TIFF, written back as CMYK to JPEG and
+    TIFF; PNG has no such colour type)."""
 
     format: str
     exif: bytes | None = None
@@ -93,6 +109,7 @@ class ImageMeta:
     comment: bytes | None = None
     jpeg: JpegEncoding | None = None
     compression: str | None = None
+    cmyk: bool = False
 
     @property
     def orientation(self) -> int | None:
@@ -141,12 +158,14 @@ def _read_pillow(path: str | os.PathLike[str], fmt: str) -> tuple[NDArray[Any], 
     try:
         with Image.open(path) as im:
             info = dict(im.info)
+            cmyk = False
             wide = fmt == "png" and _png_wide_colour(path)
             if wide:
                 arr = _read_png16_cv2(path)
             else:
                 im.load()
                 arr = _pillow_array(im, path)
+            cmyk = im.mode == "CMYK"
             jpeg = None
             if fmt == "jpeg":
                 q = getattr(im, "quantization", None) or {}
@@ -179,6 +198,7 @@ def _read_pillow(path: str | os.PathLike[str], fmt: str) -> tuple[NDArray[Any], 
         text=text,
         comment=comment or None,
         jpeg=jpeg,
+        cmyk=cmyk,
     )
     return arr, meta
 
@@ -191,28 +211,50 @@ def _dpi(v: Any) -> tuple[float, float] | None:
     return (x, y) if x > 0 and y > 0 else None
 
 
+#: Pillow modes read as they are: (channels, dtype).
+PILLOW_MODES: dict[str, tuple[int, type]] = {
+    "L": (1, np.uint8),
+    "LA": (2, np.uint8),
+    "RGB": (3, np.uint8),
+    "RGBA": (4, np.uint8),
+    "CMYK": (4, np.uint8),
+    "I;16": (1, np.uint16),
+    "I;16L": (1, np.uint16),
+    "I;16B": (1, np.uint16),
+    "I;16N": (1, np.uint16),
+    "I": (1, np.uint16),  # checked to fit in 16 bits
+    "F": (1, np.float32),
+}
+
+
 def _pillow_array(im: Any, path: str | os.PathLike[str]) -> NDArray[Any]:
+    """A loaded Pillow image's samples as a new array, copied a band of rows at a time."""
     mode = im.mode
-    if mode in ("L", "LA", "RGB", "RGBA"):
-        return np.array(im)
-    if mode.startswith("I;16"):
-        return np.array(im).astype(np.uint16, copy=False)
+    convert = None
     if mode == "1":
-        return np.array(im.convert("L"))
-    if mode in ("P", "PA"):
+        convert = "L"
+    elif mode in ("P", "PA"):
         # A palette is not an intensity: resampling needs the colours it stands for.
-        alpha = mode == "PA" or "transparency" in im.info
-        return np.array(im.convert("RGBA" if alpha else "RGB"))
-    if mode == "I":
-        a = np.array(im)
-        if a.size and (a.min() < 0 or a.max() > np.iinfo(np.uint16).max):
+        convert = "RGBA" if mode == "PA" or "transparency" in im.info else "RGB"
+    elif mode not in PILLOW_MODES:
+        raise ImageFileError(
+            path,
+            f"Pillow mode {mode!r} is not supported (grey, RGB or CMYK, with or without alpha)",
+        )
+    channels, dtype = PILLOW_MODES[convert or mode]
+    w, h = im.size
+    out = np.empty((h, w, channels) if channels > 1 else (h, w), dtype)
+    rows = max(1, BAND_BYTES // max(1, out[:1].nbytes))
+    for y0 in range(0, h, rows):
+        band = im.crop((0, y0, w, min(h, y0 + rows)))
+        if convert:
+            band = band.convert(convert)
+        a = np.asarray(band)
+        if mode == "I" and a.size and (a.min() < 0 or a.max() > np.iinfo(np.uint16).max):
             raise ImageFileError(path, "32-bit integer samples: lensdist reads up to 16 bits")
-        return a.astype(np.uint16)
-    if mode == "F":
-        return np.array(im).astype(np.float32, copy=False)
-    raise ImageFileError(
-        path, f"Pillow mode {mode!r} is not supported (grey, RGB, with or without alpha)"
-    )
+        out[y0 : y0 + rows] = a
+        del band, a  # before the next band: Pillow's tobytes holds two copies of one
+    return out
 
 
 def _png_wide_colour(path: str | os.PathLike[str]) -> bool:
@@ -263,9 +305,19 @@ def _read_tiff(path: str | os.PathLike[str]) -> tuple[NDArray[Any], ImageMeta]:
         with tifffile.TiffFile(path) as tif:
             page = tif.pages[0]
             photometric = getattr(page.photometric, "name", str(page.photometric))
-            if photometric not in ("MINISBLACK", "RGB"):
+            tags = page.tags
+            cmyk = photometric == "SEPARATED"
+            if cmyk and (page.samplesperpixel != 4 or tags.valueof(332, 1) != 1):
                 raise ImageFileError(
-                    path, f"photometric {photometric} is not supported (grey or RGB TIFF)"
+                    path,
+                    f"a separated TIFF of {page.samplesperpixel} inks: lensdist reads CMYK "
+                    "(4 samples, InkSet 1)",
+                )
+            # JPEG-in-TIFF is YCbCr as JPEG files are; its decoders give RGB.
+            ycbcr_jpeg = photometric == "YCBCR" and page.compression.name == "JPEG"
+            if photometric not in ("MINISBLACK", "RGB") and not (cmyk or ycbcr_jpeg):
+                raise ImageFileError(
+                    path, f"photometric {photometric} is not supported (grey, RGB or CMYK TIFF)"
                 )
             axes = page.axes
             if axes not in ("YX", "YXS", "SYX"):
@@ -278,11 +330,11 @@ def _read_tiff(path: str | os.PathLike[str]) -> tuple[NDArray[Any], ImageMeta]:
             shape = (page.imagelength, page.imagewidth) + (
                 (page.samplesperpixel,) if page.samplesperpixel > 1 else ()
             )
-            tags = page.tags
             icc = tags.valueof(34675)
             xmp = tags.valueof(700)
             dpi = _tiff_dpi(tags)
             compression = page.compression.name.lower()
+            orientation = tags.valueof(ORIENTATION_TAG)
             with open(path, "rb") as fp:
                 ex = _exif.from_tiff(fp, page.offset)
             try:
@@ -290,7 +342,7 @@ def _read_tiff(path: str | os.PathLike[str]) -> tuple[NDArray[Any], ImageMeta]:
             except ValueError as e:
                 if "imagecodecs" not in str(e):
                     raise
-                arr = _read_tiff_fallback(path, shape, dtype, compression)
+                arr = _read_tiff_fallback(path, shape, dtype, compression, orientation, cmyk)
             else:
                 if axes == "SYX":
                     arr = np.moveaxis(arr, 0, -1)
@@ -308,6 +360,7 @@ def _read_tiff(path: str | os.PathLike[str]) -> tuple[NDArray[Any], ImageMeta]:
         xmp=bytes(xmp) if xmp else None,
         dpi=dpi,
         compression={"adobe_deflate": "zlib", "deflate": "zlib"}.get(compression, compression),
+        cmyk=cmyk,
     )
     return arr, meta
 
@@ -327,32 +380,69 @@ def _tiff_dpi(tags: Any) -> tuple[float, float] | None:
     return _dpi((fx * per, fy * per))
 
 
+def _stored(a: NDArray[Any], orientation: int) -> NDArray[Any]:
+    """The stored pixels of ``a``, an image as shown with EXIF ``orientation`` applied
+    (as Pillow's ``ImageOps.exif_transpose`` applies it): the inverse transposition."""
+    if orientation == 2:  # shown mirrored left to right
+        a = a[:, ::-1]
+    elif orientation == 3:  # turned by 180°
+        a = a[::-1, ::-1]
+    elif orientation == 4:  # mirrored top to bottom
+        a = a[::-1]
+    elif orientation == 5:  # transposed
+        a = a.swapaxes(0, 1)
+    elif orientation == 6:  # turned 90° clockwise to show
+        a = np.rot90(a, 1)
+    elif orientation == 7:  # transversed
+        a = a[::-1, ::-1].swapaxes(0, 1)
+    elif orientation == 8:  # turned 90° anticlockwise to show
+        a = np.rot90(a, -1)
+    return np.ascontiguousarray(a)
+
+
 def _read_tiff_fallback(
-    path: str | os.PathLike[str], shape: tuple[int, ...], dtype: np.dtype[Any], compression: str
+    path: str | os.PathLike[str],
+    shape: tuple[int, ...],
+    dtype: np.dtype[Any],
+    compression: str,
+    orientation: Any,
+    cmyk: bool,
 ) -> NDArray[Any]:
     """A TIFF whose compression tifffile decodes only with ``imagecodecs``: Pillow's
     libtiff where it keeps the samples as they are, else OpenCV; each result is checked
-    against the file's own shape and sample type, so nothing is truncated silently."""
+    against the file's own shape and sample type, so nothing is truncated silently.
+
+    Pillow's TIFF reader applies the Orientation tag when it loads (and then drops the
+    tag): that is undone, so that the pixels are the stored ones as with tifffile. OpenCV
+    applies it too (5.1 turns 2-4 and fails on 5-8) and says nothing either way, so it is
+    used only for Orientation 1."""
     from PIL import Image
 
+    turned = orientation if orientation in range(2, 9) else None
     try:
         with Image.open(path) as im:
+            told = im.tag_v2.get(ORIENTATION_TAG)
+            im.load()
             arr = _pillow_array(im, path)
-        if arr.shape == shape and arr.dtype == dtype:
+            if told in range(2, 9) and ORIENTATION_TAG not in im.tag_v2:
+                arr = _stored(arr, told)  # Pillow applied it and dropped the tag
+            pillow_cmyk = im.mode == "CMYK"
+        if arr.shape == shape and arr.dtype == dtype and pillow_cmyk == cmyk:
             return arr
     except (OSError, ValueError, ImageFileError):
         pass
     cv2 = _cv2()
-    if cv2 is not None:
+    if cv2 is not None and turned is None and not cmyk:
         a = cv2.imread(os.fspath(path), cv2.IMREAD_UNCHANGED)
         if a is not None and a.ndim == 3:
             a = a[..., [2, 1, 0, 3][: a.shape[2]]]
         if a is not None and a.shape == shape and a.dtype == dtype:
             return np.ascontiguousarray(a)
+    why = f" and Orientation {turned}" if turned else ""
     raise ImageFileError(
         path,
-        f"{compression.upper()}-compressed {dtype} TIFF: reading it needs imagecodecs "
-        "(pip install imagecodecs) or OpenCV",
+        f"{compression.upper()}-compressed {dtype} TIFF{why}: reading its stored pixels "
+        "needs imagecodecs (pip install imagecodecs)" + ("" if turned else " or OpenCV"),
     )
 
 
@@ -382,13 +472,15 @@ def write_image(
     ``path`` in the format its ending names, atomically, with ``meta``'s EXIF, ICC
     profile, XMP and resolution.
 
-    JPEG: uint8 grey or RGB. ``quality`` None means "keep" when ``meta`` comes from a JPEG
-    (its quantization tables and subsampling, as Pillow's ``quality="keep"``) and
-    :data:`DEFAULT_JPEG_QUALITY` otherwise; an int 1–100 sets it. PNG: uint8, or uint16
-    (16-bit colour written by lensdist's own encoder). TIFF: any of the three types; the
-    input's compression where it is one of :data:`TIFF_COMPRESSIONS`, else Deflate."""
+    JPEG: uint8 grey or RGB, or CMYK when ``meta.cmyk``. ``quality`` None means "keep"
+    when ``meta`` comes from a JPEG (its quantization tables and subsampling, as Pillow's
+    ``quality="keep"``) and :data:`DEFAULT_JPEG_QUALITY` otherwise; an int 1–100 sets
+    it. PNG: uint8, or uint16
+    (16-bit colour written by lensdist's own encoder). TIFF: any of the three types (CMYK
+    when ``meta.cmyk``); the input's compression where it is one of
+    :data:`TIFF_COMPRESSIONS`, else Deflate."""
     fmt = image_format(path)
-    a = _checked(path, array, fmt)
+    a = _checked(path, array, fmt, meta is not None and meta.cmyk)
     with atomic_path(os.fspath(path)) as tmp:
         try:
             if fmt == "jpeg":
@@ -401,7 +493,7 @@ def write_image(
             raise ImageFileError(path, f"cannot write this {fmt.upper()} file ({e})") from None
 
 
-def _checked(path: str | os.PathLike[str], array: Any, fmt: str) -> NDArray[Any]:
+def _checked(path: str | os.PathLike[str], array: Any, fmt: str, cmyk: bool) -> NDArray[Any]:
     a = np.asarray(array)
     if a.ndim == 3 and a.shape[2] == 1:
         a = a[..., 0]
@@ -410,6 +502,16 @@ def _checked(path: str | os.PathLike[str], array: Any, fmt: str) -> NDArray[Any]
     if a.dtype not in [np.dtype(d) for d in DTYPES]:
         raise ImageFileError(path, f"{a.dtype} samples: expected uint8, uint16 or float32")
     channels = 1 if a.ndim == 2 else a.shape[2]
+    if cmyk:
+        if channels != 4:
+            raise ImageFileError(
+                path, f"the metadata says CMYK (4 channels), the image has {channels}"
+            )
+        if fmt == "png":
+            raise ImageFileError(path, "PNG holds no CMYK: write JPEG or TIFF")
+        if fmt == "jpeg" and a.dtype != np.uint8:
+            raise ImageFileError(path, f"JPEG holds 8-bit CMYK, not {a.dtype}: write TIFF")
+        return np.ascontiguousarray(a)
     if fmt == "jpeg" and (a.dtype != np.uint8 or channels not in (1, 3)):
         raise ImageFileError(
             path,
@@ -435,7 +537,7 @@ def _write_jpeg(tmp: str, a: NDArray[Any], meta: ImageMeta | None, quality: Any)
         # Pillow's own "keep" works only on the JpegImageFile it read; these are the two
         # settings it takes from it.
         kw["qtables"] = [list(t) for t in meta.jpeg.qtables]
-        if meta.jpeg.subsampling >= 0 and a.ndim == 3:
+        if meta.jpeg.subsampling >= 0 and a.ndim == 3 and a.shape[2] == 3:
             kw["subsampling"] = meta.jpeg.subsampling
     elif isinstance(quality, int) and not isinstance(quality, bool) and 1 <= quality <= 100:
         kw["quality"] = quality
@@ -447,7 +549,12 @@ def _write_jpeg(tmp: str, a: NDArray[Any], meta: ImageMeta | None, quality: Any)
         _common_meta(kw, meta)
         if meta.comment:
             kw["comment"] = meta.comment
-    Image.fromarray(a).save(tmp, format="JPEG", **kw)
+    if a.ndim == 3 and a.shape[2] == 4:  # CMYK (checked): Pillow writes Adobe's inverted form
+        h, w = a.shape[:2]
+        im = Image.frombuffer("CMYK", (w, h), a, "raw", "CMYK", 0, 1)
+    else:
+        im = Image.fromarray(a)
+    im.save(tmp, format="JPEG", **kw)
 
 
 def _common_meta(kw: dict[str, Any], meta: ImageMeta) -> None:
@@ -532,8 +639,9 @@ def _write_tiff(tmp: str, a: NDArray[Any], meta: ImageMeta | None) -> None:
     if meta is not None and meta.format == "tiff" and meta.compression is not None:
         compression = meta.compression if meta.compression in TIFF_COMPRESSIONS else "zlib"
     channels = 1 if a.ndim == 2 else a.shape[2]
+    cmyk = meta is not None and meta.cmyk
     kw: dict[str, Any] = {
-        "photometric": "rgb" if channels >= 3 else "minisblack",
+        "photometric": "separated" if cmyk else "rgb" if channels >= 3 else "minisblack",
         "planarconfig": "contig" if channels > 1 else None,
         "compression": None if compression == "none" else compression,
         # The horizontal predictor halves 16-bit files; float32's needs imagecodecs.
@@ -541,7 +649,7 @@ def _write_tiff(tmp: str, a: NDArray[Any], meta: ImageMeta | None) -> None:
         "metadata": None,  # no tifffile JSON in ImageDescription
         "software": False,
     }
-    if channels in (2, 4):
+    if channels in (2, 4) and not cmyk:
         kw["extrasamples"] = ["unassalpha"]
     big = a.nbytes > CLASSIC_TIFF_BYTES
     ex = None

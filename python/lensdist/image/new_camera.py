@@ -12,11 +12,13 @@ transition placed by bisection. Where it lies past 90° off the axis (a fisheye)
 has no bound and is clipped at ``CLIP_HALF_ANGLE_DEG``. Either way ``ValidRegion.warnings``
 says so.
 
-Then "crop" is the largest rectangle of the output's pixel centres inside the region (every
-pixel of ``ld.undistort_map(camera, new)`` has a source inside the frame), "full" the
-smallest whose pixel area holds all of it (every source pixel lands inside the image). The
-new camera keeps ``camera``'s fx/fy ratio, has no skew, and each result is verified with the
-exact point maps along its border before it is returned.
+Then "crop" is the largest rectangle of the output's pixel centres inside the region of the
+frame shrunk by the interpolation's taps (every pixel of ``ld.undistort_map(camera, new)``
+has a source whose every tap lies inside the frame, ``TAP_INSET_PX``: a crop never mixes
+in the border, so it depends on the kernel), "full" the smallest whose pixel area holds
+all of it (every source pixel lands inside the image). The new camera keeps ``camera``'s
+fx/fy ratio, has no skew, and each result is verified with the exact point maps along its
+border before it is returned.
 """
 
 from __future__ import annotations
@@ -63,6 +65,13 @@ CLIP_HALF_ANGLE_DEG = 80.0
 #: of the largest coordinate four times over, and verifies it at half that: the map is
 #: float32, so a source exactly on the frame's edge could round out of it.
 CROP_MARGIN_PX = 1e-3
+#: How far inside the frame's pixel-corner border (source pixels) a crop's sources stay so
+#: that every tap of the interpolation lies in the frame: the N-tap kernels read the pixels
+#: ⌊x⌋ − (N/2 − 1) … ⌊x⌋ + N/2 (``crates/lensdist-core/src/remap.rs``), all inside for
+#: x ∈ [N/2 − 1, W − N/2), i.e. [0, W − 1) for bilinear (N = 2), [1, W − 2) for bicubic
+#: (4), [2, W − 3) for Lanczos-3 (6); "nearest" rounds, so x > −0.5 reads pixel 0. With
+#: less, the edge pixels of a crop mix in the border (half fill at x = −0.5, bilinear).
+TAP_INSET_PX = {"nearest": 0.0, "bilinear": 0.5, "bicubic": 1.5, "lanczos3": 2.5}
 #: Half an ulp of a float32, relative: how far rounding moves a map entry.
 FLOAT32_ROUNDING = 2.0**-24
 #: "full" fits the region inside the new image shrunk by this margin (new pixels) and
@@ -114,6 +123,7 @@ def new_camera(
     size: tuple[int, int] | None = ...,
     center_principal_point: bool = ...,
     *,
+    interpolation: str = ...,
     return_region: Literal[False] = ...,
 ) -> Camera: ...
 @overload
@@ -124,6 +134,7 @@ def new_camera(
     size: tuple[int, int] | None = ...,
     center_principal_point: bool = ...,
     *,
+    interpolation: str = ...,
     return_region: Literal[True],
 ) -> tuple[Camera, ValidRegion]: ...
 def new_camera(
@@ -133,14 +144,16 @@ def new_camera(
     size: tuple[int, int] | None = None,
     center_principal_point: bool = False,
     *,
+    interpolation: str = "bilinear",
     return_region: bool = False,
 ) -> Camera | tuple[Camera, ValidRegion]:
     """The pinhole camera (an ``ld.Camera`` without a model) of ``camera``'s undistorted
     image.
 
     - ``fit="crop"``: the largest image with only valid pixels: every pixel of
-      ``ld.undistort_map(camera, new)`` has a source inside the distorted frame (OpenCV's
-      alpha = 0);
+      ``ld.undistort_map(camera, new)`` has a source inside the distorted frame, and every
+      tap that ``interpolation`` reads there lies inside it too, so that no output pixel
+      mixes in the border (``TAP_INSET_PX``; OpenCV's alpha = 0);
     - ``fit="full"``: every source pixel kept: each point of the distorted frame that has an
       ideal position lands inside the new image (alpha = 1);
     - ``fit="same"``: ``camera``'s own K (``camera.pinhole()``), rescaled to ``size``.
@@ -151,7 +164,9 @@ def new_camera(
     ((W − 1)/2, (H − 1)/2) and fits the image symmetrically about it, else the principal
     point is free (placed where the fit is largest, or smallest for "full"). The new camera
     keeps ``camera``'s fx/fy ratio and has no skew ("same" keeps K as it is).
-    ``return_region=True`` also returns the :class:`ValidRegion`.
+    ``interpolation``: the kernel the crop is for ("nearest" | "bilinear" | "bicubic" |
+    "lanczos3", default "bilinear", as ``ld.undistort_image``); "full" and "same" do not
+    depend on it. ``return_region=True`` also returns the :class:`ValidRegion`.
     """
     if not isinstance(camera, Camera):
         raise ValueError(f"new_camera: expected an ld.Camera, got {camera!r}")
@@ -164,10 +179,20 @@ def new_camera(
             f"new_camera: center_principal_point must be True or False, got "
             f"{center_principal_point!r}"
         )
+    if interpolation not in TAP_INSET_PX:
+        raise ValueError(
+            f"new_camera: interpolation must be one of {tuple(TAP_INSET_PX)}, got {interpolation!r}"
+        )
+    taps = TAP_INSET_PX[interpolation]
     big_w, big_h = out_size
     if fit == "crop" and min(out_size) < 2:
         raise ValueError(
             f"new_camera: a crop needs an image of at least 2 × 2 pixels, got {out_size}"
+        )
+    if fit == "crop" and min(camera.size) <= 2 * _crop_inset(camera, taps):
+        raise ValueError(
+            f"new_camera: a {interpolation} crop reads {taps:g} px inside each edge; the "
+            f"{camera.width} × {camera.height} frame leaves no pixel for it"
         )
     # The region's exact boundary, from the frame's own border: what "full" holds and what
     # the region describes.
@@ -181,14 +206,14 @@ def new_camera(
         check: Callable[[Camera], bool]
         if fit == "crop":
             # The crop fits the frame shrunk by the margin (see _crop_ok).
-            poly = _boundary(camera, _crop_inset(camera)).poly
+            poly = _boundary(camera, _crop_inset(camera, taps)).poly
             # Half-sizes of the new image's pixel-centre rectangle in normalized units for
             # fy = 1: a rectangle of half-size s·half has fy = 1/s, fx = ratio/s.
             half = ((big_w - 1) / (2 * ratio), (big_h - 1) / 2)
             centre, s = _crop_rect(poly, half, center_principal_point)
 
             def check(new: Camera) -> bool:
-                return _crop_ok(camera, new)
+                return _crop_ok(camera, new, taps)
 
         else:
             assert exact is not None
@@ -737,16 +762,22 @@ def _sources_ok(
     return ok
 
 
-def _crop_inset(camera: Camera) -> float:
+def _crop_inset(camera: Camera, taps: float) -> float:
+    """How far inside the pixel-corner border the crop is fitted: the kernel's taps
+    (``TAP_INSET_PX``) plus the margin for float32 rounding."""
+    return taps + _crop_margin(camera)
+
+
+def _crop_margin(camera: Camera) -> float:
     return CROP_MARGIN_PX + 4 * FLOAT32_ROUNDING * max(camera.size)
 
 
-def _crop_ok(camera: Camera, new: Camera) -> bool:
+def _crop_ok(camera: Camera, new: Camera, taps: float) -> bool:
     # The map's rectangle of pixel centres lies in the (simply connected) region when its
     # border does; sampled every quarter pixel, it must keep half the fitting margin.
     w, h = new.size
     border = _rect_border(0, 0, w - 1, h - 1, VERIFY_STEP_PX)
-    return bool(_sources_ok(camera, new, border, _crop_inset(camera) / 2).all())
+    return bool(_sources_ok(camera, new, border, taps + _crop_margin(camera) / 2).all())
 
 
 def _dense(camera: Camera, b: _Boundary) -> NDArray[np.float64]:

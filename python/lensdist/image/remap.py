@@ -1,11 +1,13 @@
 """Resampling an image through a map: ``ld.remap``, ``ld.undistort_image``, ``ld.distort_image``.
 
 The kernels are in the Rust core (``crates/lensdist-core/src/remap.rs``): positions are
-used at the float32 precision of the map (OpenCV quantizes them to 1/32 px), the GIL is
-released, threads share the output rows, and the result does not depend on the thread
-count. ``undistort_image`` / ``distort_image`` do not build the (H, W, 2) map: the core
-computes each chunk's positions right before resampling it (the "fused" path), which is
-faster than map + remap and needs no 24 MP map in memory (see BENCHMARKS.md).
+used at the float32 precision of the map (OpenCV's fixed-point CV_16SC2 maps, which
+``cv2.undistort`` uses, round them to 1/32 px; its float maps do not — measured in
+docs/images.md), the GIL is released, threads share the output rows, and the result
+does not depend on the thread count. ``undistort_image`` / ``distort_image`` do not
+build the (H, W, 2) map: the core computes each chunk's positions right before resampling
+it (the "fused" path), which is faster than map + remap and needs no 24 MP map in memory
+(see BENCHMARKS.md).
 """
 
 from __future__ import annotations
@@ -100,10 +102,12 @@ def undistort_image(
 ) -> Image | tuple[Image, MapInfo]:
     """The undistorted image of ``image`` (taken by ``camera``, its size) in the pinhole
     ``new_camera``: an ``ld.Camera``, or "same" / "crop" / "full" for
-    ``ld.new_camera(camera, fit=...)``; None = "same" (``camera.pinhole()``). Equal to
+    ``ld.new_camera(camera, fit=..., interpolation=interpolation)``: a crop's every tap
+    lies inside the frame, so no pixel mixes in ``fill``); None = "same"
+    (``camera.pinhole()``). Equal to
     ``ld.remap(image, ld.undistort_map(camera, new_camera), ...)`` without building the
     map. With ``return_info``, also the :class:`MapInfo` of the positions."""
-    target = resolve_new_camera(camera, new_camera, "undistort_image")
+    target = resolve_new_camera(camera, new_camera, "undistort_image", interpolation)
     img, squeeze = _image(image, "undistort_image", camera)
     inverse, pre, post = camera._distort_transform(target)
     out, n_invalid = _run(
@@ -123,7 +127,7 @@ def undistort_image(
 def distort_image(
     image: Any,
     camera: Camera,
-    new_camera: Camera | None = ...,
+    new_camera: Camera | str | None = ...,
     *,
     interpolation: str = ...,
     border: str = ...,
@@ -136,7 +140,7 @@ def distort_image(
 def distort_image(
     image: Any,
     camera: Camera,
-    new_camera: Camera | None = ...,
+    new_camera: Camera | str | None = ...,
     *,
     interpolation: str = ...,
     border: str = ...,
@@ -148,7 +152,7 @@ def distort_image(
 def distort_image(
     image: Any,
     camera: Camera,
-    new_camera: Camera | None = None,
+    new_camera: Camera | str | None = None,
     *,
     interpolation: str = "bilinear",
     border: str = "constant",
@@ -158,12 +162,16 @@ def distort_image(
     return_info: bool = False,
 ) -> Image | tuple[Image, MapInfo]:
     """``camera``'s distorted image (its size) of ``image``, the undistorted image taken
-    by the pinhole ``new_camera`` (None = ``camera.pinhole()``; the image has its size).
-    Equal to ``ld.remap(image, ld.distort_map(camera, new_camera), ...)`` without building
-    the map; pixels with no ideal point (past the fold or the domain) get ``fill``."""
-    source = _target(camera, new_camera, "distort_image")
+    by the pinhole ``new_camera``: an ``ld.Camera``, or "same" / "crop" / "full" as for
+    :func:`undistort_image` (the camera those images were undistorted into; "crop" is
+    the crop of ``interpolation``, so give the one they were made with); None = "same".
+    The image has its size. Equal to ``ld.remap(image, ld.distort_map(camera, source),
+    ...)`` without building the map; pixels with no ideal point (past the fold or the
+    domain) get ``fill``."""
+    source = resolve_new_camera(camera, new_camera, "distort_image", interpolation)
     img, squeeze = _image(image, "distort_image", source)
-    inverse, pre, post = camera._undistort_transform(new_camera)
+    same = new_camera is None or (isinstance(new_camera, str) and new_camera == "same")
+    inverse, pre, post = camera._undistort_transform(None if same else source)
     out, n_invalid = _run(
         camera,
         img,
@@ -248,18 +256,28 @@ def _image(image: Any, what: str, camera: Camera | None = None) -> tuple[Image, 
     return image, False
 
 
-def resolve_new_camera(camera: Camera, new_camera: Camera | str | None, what: str) -> Camera:
+def resolve_new_camera(
+    camera: Camera,
+    new_camera: Camera | str | None,
+    what: str,
+    interpolation: str = "bilinear",
+) -> Camera:
     """The pinhole camera of ``camera``'s undistorted images that ``new_camera`` names:
-    None or "same" → ``camera.pinhole()``; "crop" / "full" → ``ld.new_camera``; a pinhole
-    ``ld.Camera`` as is. The one place the batch and the one-call API resolve it."""
-    if new_camera is None or new_camera == "same":
-        return camera.pinhole()
+    None or "same" → ``camera.pinhole()``; "crop" / "full" → ``ld.new_camera`` (the crop
+    for ``interpolation``'s taps); a pinhole ``ld.Camera`` as is. The one place the batch
+    and the one-call API resolve it."""
     if isinstance(new_camera, Camera):
         return _target(camera, new_camera, what)
+    if new_camera is None or new_camera == "same":
+        return camera.pinhole()
     if new_camera in ("crop", "full"):
         from .new_camera import new_camera as fit_camera
 
-        return fit_camera(camera, fit=new_camera)
+        if interpolation not in INTERPOLATIONS:
+            raise ValueError(
+                f"interpolation must be one of {', '.join(INTERPOLATIONS)}, got {interpolation!r}"
+            )
+        return fit_camera(camera, fit=new_camera, interpolation=interpolation)
     raise ValueError(
         f"{what}: new_camera must be an ld.Camera, None, 'same', 'crop' or 'full', "
         f"got {new_camera!r}"

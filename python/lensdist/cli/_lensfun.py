@@ -1,0 +1,105 @@
+"""What ``lensdist info`` and ``lensdist convert`` share for a Lensfun database: a lens by
+its own name (``DB#LENS``) at a focal length, image size and crop factor, and the file's
+cameras at another image size (``--image-size``), through ``ld.lensfun_camera``."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from ..camera import Camera
+from ..formats import FormatError
+from ..formats.lensfun import SEMANTICS
+from ..image.lensfun_photos import (
+    CLI_NAMES,
+    DEFAULT_SEMANTICS,
+    cli_message,
+    lensfun_lens_camera,
+    lensfun_resized,
+)
+from ._common import CliError
+
+FLAGS = ("--focal", "--crop", "--maker", "--lensfun-semantics")
+
+
+def add_lensfun_args(p: argparse.ArgumentParser) -> None:
+    g = p.add_argument_group(
+        "Lensfun databases",
+        "DB#LENS names a lens by its Lensfun name; the camera is the one Lensfun corrects "
+        "an image of --image-size with, taken at --focal on a camera of --crop (defaults: "
+        "the lens's calibration sensor, a nominal image with a short side of 2000 px). "
+        "--image-size, --crop and --lensfun-semantics also apply to every entry of DB.",
+    )
+    g.add_argument("--focal", type=float, metavar="MM", help="the focal length (interpolated)")
+    g.add_argument("--crop", type=float, metavar="FACTOR", help="the camera's crop factor")
+    g.add_argument("--maker", metavar="MAKER", help="the lens maker, where the name is ambiguous")
+    g.add_argument(
+        "--lensfun-semantics",
+        choices=SEMANTICS,
+        help=f"which Lensfun's correction (default {DEFAULT_SEMANTICS}: Lensfun 0.3.4, what "
+        "darktable and lensfunpy ship; master: Lensfun's development version)",
+    )
+
+
+def lensfun_folder(spec: str) -> bool:
+    """Whether ``spec`` is a folder of Lensfun XML files (a database as Lensfun installs
+    it, e.g. /usr/share/lensfun/version_1, or lensfunpy's ``db_files``)."""
+    p = Path(spec)
+    if not p.is_dir():
+        return False
+    for f in sorted(p.glob("*.xml")):
+        with open(f, "rb") as fh:
+            if b"<lensdatabase" in fh.read(4096):
+                return True
+    return False
+
+
+def refuse_lensfun_args(a: argparse.Namespace, fmt: str) -> None:
+    """The Lensfun-only flags given for a file of another format: an error naming them."""
+    given = [f for f in FLAGS if getattr(a, f[2:].replace("-", "_")) is not None]
+    if given:
+        raise CliError(f"{', '.join(given)}: only for a Lensfun database; this file is {fmt}")
+
+
+def lensfun_cli_cameras(
+    db: str, cams: dict[str, Camera], name: str | None, a: argparse.Namespace
+) -> dict[str, Camera]:
+    """The cameras the command works on: ``DB#NAME``'s entry or lens, or every entry, at
+    ``--image-size`` / ``--crop`` / ``--lensfun-semantics`` when given. A database folder
+    comes with no entries read (``cams`` empty): it needs a lens name."""
+    if not cams and name is None:
+        raise CliError(f"{db} is a Lensfun database folder: name a lens, as DB#LENS")
+    for flag, v in (("--focal", a.focal), ("--crop", a.crop)):
+        if v is not None and not v > 0:
+            raise CliError(f"{flag}: expected a positive number, got {v:g}")
+    size = None if a.image_size is None else (int(a.image_size[0]), int(a.image_size[1]))
+    semantics = a.lensfun_semantics or DEFAULT_SEMANTICS
+    try:
+        if name is not None and (name not in cams or a.focal is not None or a.maker):
+            # A lens by its own Lensfun name (or an entry's at another focal length).
+            lens = name
+            if name in cams:
+                lens = (cams[name].source or {}).get("model", name)
+            cam = lensfun_lens_camera(
+                db,
+                lens,
+                focal=a.focal,
+                image_size=size,
+                crop_factor=a.crop,
+                maker=a.maker,
+                semantics=semantics,
+                names=CLI_NAMES,
+            )
+            return {cam.name: cam}
+        if name is None and (a.focal is not None or a.maker):
+            raise CliError("--focal and --maker pick one lens: give DB#LENS")
+        if name is not None:
+            cams = {name: cams[name]}
+        if size is None and a.crop is None and a.lensfun_semantics is None:
+            return cams  # as read: each entry on its nominal image
+        return {n: lensfun_resized(db, c, size, a.crop, semantics) for n, c in cams.items()}
+    except (FormatError, ValueError) as e:
+        raise CliError(cli_message(e)) from None
+
+
+__all__ = ["add_lensfun_args", "lensfun_cli_cameras", "lensfun_folder", "refuse_lensfun_args"]
