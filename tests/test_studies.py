@@ -74,6 +74,110 @@ def test_block_is_the_command_output(command, results, cached_studies, capsys):
     assert capsys.readouterr().out == docs.markdown(key, results[key])
 
 
+def _documented(command: str) -> tuple[str, str]:
+    """docs/studies.md and the body of its block for ``command``."""
+    text = DOC.read_text(encoding="utf-8")
+    return text, next(m["body"] for m in docs.BLOCK.finditer(text) if m["command"] == command)
+
+
+def _table_cells(body: str) -> list[tuple[int, int]]:
+    """(line, column) of every cell of the block's table rows below the header."""
+    lines = body.split("\n")
+    return [
+        (i, j)
+        for i, line in enumerate(lines)
+        if line.startswith("| ") and not line.startswith("| correction")
+        for j in range(1, len(line[1:-1].split("|")))
+    ]
+
+
+def _with_cell(body: str, line: int, column: int, cell: str) -> str:
+    lines = body.split("\n")
+    parts = lines[line][1:-1].split("|")
+    parts[column] = f" {cell} "
+    lines[line] = "|" + "|".join(parts) + "|"
+    return "\n".join(lines)
+
+
+def _cell(body: str, line: int, column: int) -> str:
+    return body.split("\n")[line][1:-1].split("|")[column].strip()
+
+
+GROMPONE_2 = "lensdist study grompone --table 2"
+
+
+def test_platform_cells_are_declared_and_documented():
+    # Table 2's Ra 6° on F 3° D∞: 4e-3 documented (AVX-512), 6e-3 on AVX2.
+    assert ("Ra 6°", "F3°", 1) in grompone.platform_cells(2)
+    assert grompone.platform_cells(4) == []
+    _, body = _documented(GROMPONE_2)
+    row = next(line for line in body.split("\n") if line.startswith("| Ra 6° |"))
+    assert "| 1e-3/4e-3 (1e-1/6e-1) |" in row
+    # docs/studies.md says which cells move and why, outside the generated blocks.
+    outside = docs.BLOCK.sub("", DOC.read_text(encoding="utf-8"))
+    assert "#### Cells that follow the platform" in outside and "Ra 6° on F 3°" in outside
+
+
+def test_docs_comparison_tolerates_only_the_platform_cells():
+    text, body = _documented(GROMPONE_2)
+    row = next(i for i, line in enumerate(body.split("\n")) if line.startswith("| Ra 6° |"))
+    column = 1 + grompone.COLUMNS.index("F3")
+    assert _cell(body, row, column) == "1e-3/4e-3 (1e-1/6e-1)"
+
+    def differs(new_body: str) -> bool:
+        return bool(docs.differences(text, text.replace(body, new_body, 1)))
+
+    # The platform cell's D∞ within the factor (the AVX2 value, and its other side) is
+    # the same; beyond it, or any other part of that cell, differs.
+    for same in ("1e-3/6e-3 (1e-1/6e-1)", "1e-3/3e-3 (1e-1/6e-1)", "1e-3/8e-3 (1e-1/6e-1)"):
+        assert not differs(_with_cell(body, row, column, same)), same
+    for other in (
+        "1e-3/9e-3 (1e-1/6e-1)",
+        "1e-3/1e-3 (1e-1/6e-1)",
+        "2e-3/6e-3 (1e-1/6e-1)",
+        "1e-3/6e-3 (1e-1/7e-1)",
+        "1e-3/<1e-10 (1e-1/6e-1)",
+        "1e-3/6e-3",
+    ):
+        assert differs(_with_cell(body, row, column, other)), other
+    # Every other cell of the table: one changed digit is a difference, also when the
+    # platform cell moves at the same time.
+    moved = _with_cell(body, row, column, "1e-3/6e-3 (1e-1/6e-1)")
+    cells = _table_cells(body)
+    assert len(cells) == len(grompone.CORRECTIONS) * len(grompone.COLUMNS)
+    for i, j in cells:
+        old = _cell(body, i, j)
+        # The first digit of our D̄, of our D∞ and of the paper's D̄, one up.
+        for start in (0, old.index("/"), old.index("(")):
+            k = next(n for n in range(start, len(old)) if old[n].isdigit())
+            new = old[:k] + str((int(old[k]) + 1) % 10) + old[k + 1 :]
+            if (i, j) == (row, column) and start == old.index("/"):
+                continue  # the platform cell's D∞: 4e-3 → 5e-3 is within the factor
+            assert differs(_with_cell(moved, i, j, new)), (i, j, old, new)
+    # Anywhere else in the block: a line added or changed.
+    assert differs(moved.replace("24 of 96", "25 of 96"))
+    assert differs(moved + "x\n")
+    # The same cell is exact in another table, where it is not declared.
+    assert not docs.equivalent("grompone-3", body, moved)
+    assert docs.equivalent("grompone-2", body, moved)
+
+
+def test_docs_write_keeps_a_platform_cell_as_documented(tmp_path, monkeypatch):
+    text, body = _documented(GROMPONE_2)
+    row = next(i for i, line in enumerate(body.split("\n")) if line.startswith("| Ra 6° |"))
+    column = 1 + grompone.COLUMNS.index("F3")
+    moved = _with_cell(body, row, column, "1e-3/6e-3 (1e-1/6e-1)")
+    generated = text.replace(body, moved, 1).replace("| ma8 |", "| ma8 (new) |", 1)
+    monkeypatch.setattr(docs, "regenerate", lambda text: generated)
+    path = tmp_path / "studies.md"
+    path.write_text(text, encoding="utf-8")
+    assert docs.main(["--path", str(path)]) == 1  # the ma block differs
+    assert docs.main(["--path", str(path), "--write"]) == 0
+    written = path.read_text(encoding="utf-8")
+    # The ma block is rewritten; the Grompone block, equal within the factor, is not.
+    assert "| ma8 (new) |" in written and body in written and moved not in written
+
+
 def test_docs_check_and_write(tmp_path, results, monkeypatch):
     monkeypatch.setattr(docs, "compute", results.__getitem__)
     stale = DOC.read_text(encoding="utf-8").replace("| ma8 |", "| ma8 (old) |", 1)

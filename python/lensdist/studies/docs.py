@@ -10,6 +10,12 @@ and holds exactly the markdown that command prints. ``python -m lensdist.studies
 checks every block (exit 1 and a diff naming the block when one differs);
 ``--write`` rewrites them in place. tests/test_studies.py runs the check, so a change to a
 study's numbers fails the suite until the document is regenerated.
+
+A few cells follow the platform (BLAS kernels, SIMD path) in their printed digit; the
+study module declares them (``grompone.PLATFORM_CELLS``, with the reason). Those compare
+equal within the module's factor, every other character of a block exactly, and
+``--write`` leaves a block that differs only there as documented
+(docs/studies.md#cells-that-follow-the-platform).
 """
 
 from __future__ import annotations
@@ -99,18 +105,128 @@ def regenerate(text: str, results_for: Callable[[str], Any] | None = None) -> st
     return BLOCK.sub(block, text)
 
 
+def platform_cells(key: str) -> list[tuple[str, str, int]]:
+    """The cells of ``key``'s block whose printed value follows the platform's BLAS and
+    SIMD path, as (row label, column label, index of the value within the cell); the
+    study module declares them with the reason (``grompone.PLATFORM_CELLS``)."""
+    if key.startswith("grompone-"):
+        from . import grompone
+
+        return grompone.platform_cells(int(key.split("-")[1]))
+    return []
+
+
+def platform_factor(key: str) -> float:
+    """How far (either way) a platform-dependent cell of ``key`` may be from the
+    documented value."""
+    from . import grompone
+
+    return grompone.PLATFORM_FACTOR if key.startswith("grompone-") else 1.0
+
+
+#: A table cell "a/b (c/d)": our two values, then the paper's in parentheses.
+_CELL = re.compile(r"^(?P<ours>[^ ()]+) (?P<paper>\(.*\))$")
+
+
+def _number(text: str) -> float | None:
+    try:
+        v = float(text)
+    except ValueError:
+        return None
+    return v if v > 0 and v != float("inf") else None
+
+
+def _cell_equivalent(old: str, new: str, index: int, factor: float) -> bool:
+    """``old`` and ``new`` differ only in value ``index`` of our part, by at most
+    ``factor``."""
+    mo, mn = _CELL.match(old.strip()), _CELL.match(new.strip())
+    if not (mo and mn) or mo["paper"] != mn["paper"]:
+        return False
+    vo, vn = mo["ours"].split("/"), mn["ours"].split("/")
+    if len(vo) != len(vn) or not 0 <= index < len(vo):
+        return False
+    if any(a != b for i, (a, b) in enumerate(zip(vo, vn, strict=True)) if i != index):
+        return False
+    a, b = _number(vo[index]), _number(vn[index])
+    return a is not None and b is not None and max(a / b, b / a) <= factor
+
+
+def _row(line: str) -> list[str] | None:
+    """A markdown table row's cells, or None for a line that is not one."""
+    if not (line.startswith("|") and line.endswith("|")):
+        return None
+    return [c.strip() for c in line[1:-1].split("|")]
+
+
+def equivalent(key: str, old: str, new: str) -> bool:
+    """Whether the block ``old`` (documented) and ``new`` (generated) of study ``key``
+    say the same: identical, except that a platform-dependent cell (``platform_cells``)
+    may differ by up to ``platform_factor`` — every other character must be equal."""
+    if old == new:
+        return True
+    cells = platform_cells(key)
+    ol, nl = old.split("\n"), new.split("\n")
+    if not cells or len(ol) != len(nl):
+        return False
+    factor = platform_factor(key)
+    header: list[str] | None = None
+    previous_row = False
+    for lo, ln in zip(ol, nl, strict=True):
+        ro = _row(lo)
+        if ro is not None and not previous_row:
+            header = ro  # a table's first row names its columns
+        previous_row = ro is not None
+        if lo == ln:
+            continue
+        rn = _row(ln)
+        if ro is None or rn is None or header is None:
+            return False
+        if not len(ro) == len(rn) == len(header) or ro[0] != rn[0]:
+            return False
+        for i, (co, cn) in enumerate(zip(ro, rn, strict=True)):
+            if co == cn:
+                continue
+            allowed = [ix for row, col, ix in cells if row == ro[0] and col == header[i]]
+            if not any(_cell_equivalent(co, cn, ix, factor) for ix in allowed):
+                return False
+    return True
+
+
+def _key_or_none(command: str) -> str | None:
+    return COMMANDS.get(" ".join(command.split()))
+
+
 def differences(text: str, new: str) -> list[str]:
-    """A unified diff per block that differs, headed by its command."""
+    """A unified diff per block that differs, headed by its command. A block whose only
+    differences are platform-dependent cells within their factor (``equivalent``) does
+    not differ."""
     old_blocks = {m["command"]: m["body"] for m in BLOCK.finditer(text)}
     out = []
     for m in BLOCK.finditer(new):
         old = old_blocks.get(m["command"], "")
-        if old != m["body"]:
+        key = _key_or_none(m["command"])
+        if old != m["body"] and not (key and equivalent(key, old, m["body"])):
             diff = difflib.unified_diff(
                 old.splitlines(), m["body"].splitlines(), "documented", "generated", lineterm=""
             )
             out.append(f"{m['command']}:\n" + "\n".join(diff))
     return out
+
+
+def keep_equivalent(text: str, new: str) -> str:
+    """``new`` with every block that does not differ from ``text``'s (``differences``)
+    kept as ``text`` has it, so that ``--write`` on another machine leaves a
+    platform-dependent cell's documented value alone."""
+    old_blocks = {m["command"]: m["body"] for m in BLOCK.finditer(text)}
+
+    def block(m: re.Match[str]) -> str:
+        old = old_blocks.get(m["command"])
+        key = _key_or_none(m["command"])
+        if old is not None and key and equivalent(key, old, m["body"]):
+            return f"{m['open']}{old}{m['close']}"
+        return m[0]
+
+    return BLOCK.sub(block, new)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -127,6 +243,7 @@ def main(argv: list[str] | None = None) -> int:
         return 1
     new = regenerate(text)
     if a.write:
+        new = keep_equivalent(text, new)
         if new != text:
             with atomic_write(str(a.path)) as f:
                 f.write(new)

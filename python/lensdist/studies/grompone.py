@@ -307,6 +307,29 @@ def run(table: int) -> list[Cell]:
 ROUNDOFF_PX = 1e-10
 
 
+#: The cells whose printed digit follows the platform, as (table, row, column, value):
+#: the row and column as the markdown labels them, the value "D̄" or "D∞". Least squares
+#: minimizes the sum of squares, so D̄ is what the fit settles and D∞ only comes with it:
+#: the rational fit of order 6 on the FOV distortion ends (converged, not capped) in a
+#: flat, ill-conditioned valley where the mean agrees between machines (1e-3) but the
+#: point along the valley, and with it the max, moves with the BLAS kernels and the SIMD
+#: path — 4e-3 on AVX-512 (the documented value), 5.7e-3 on AVX2 (a 2-core AMD EPYC), and
+#: 4.3e-3 … 5.7e-3 on the latter with the input perturbed by 1e-12 relative. The docs check
+#: (studies/docs.py) holds these cells to PLATFORM_FACTOR of the documented digit and
+#: every other character of the block exactly (docs/studies.md#cells-that-follow-the-platform).
+PLATFORM_CELLS: frozenset[tuple[int, str, str, str]] = frozenset({(2, "Ra 6°", "F3°", "D∞")})
+#: How far a platform-dependent cell may be from the documented value (either way).
+PLATFORM_FACTOR = 2.0
+
+
+def platform_cells(table: int) -> list[tuple[str, str, int]]:
+    """Table ``table``'s platform-dependent cells as (row label, column label, index of
+    the value in the cell's "D̄/D∞ (paper D̄/paper D∞)": 0 for D̄, 1 for D∞)."""
+    return sorted(
+        (row, col, 0 if which == "D̄" else 1) for t, row, col, which in PLATFORM_CELLS if t == table
+    )
+
+
 def _e(v: float) -> str:
     if math.isnan(v):
         return "—"
