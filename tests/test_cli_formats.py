@@ -67,7 +67,10 @@ def test_convert_every_fixture_prints_its_fidelity(path, tmp_path, capsys):
     )
     err = capsys.readouterr().err
     assert rc == 0, err
-    rep = json.loads(err.splitlines()[0])[0]
+    # A reader's warnings (ORB-SLAM3's camera 2, ROS's 5 rational coefficients) come first,
+    # one "lensdist convert: warning: …" line each; the report is the next line.
+    lines = [x for x in err.splitlines() if not x.startswith("lensdist convert: warning: ")]
+    rep = json.loads(lines[0])[0]
     assert rep["camera"] == first and rep["format"] == "opencv-yaml"
     assert 0 <= rep["mean_px"] <= rep["p99_px"] <= rep["max_px"]
     back = ld.read(out)
@@ -194,3 +197,15 @@ def test_cli_words_translate_only_the_commands_own_flags():
     assert cli_words("study", "give format=") == "give format="
     both = "name the format (format= in Python; --format or --from on the command line)"
     assert cli_words("info", both) == both
+
+
+def test_a_readers_warning_is_one_line_naming_the_command(capsys):
+    # ORB-SLAM3's TUM-VI settings give camera 2 its own k1..k4, which ORB-SLAM3 1.0 does not
+    # use: the reader warns. On the command line that is one line, like an error — not
+    # Python's "file.py:161: UserWarning: …" followed by the library's source line.
+    path = ROOT / "data" / "formats" / "orbslam" / "ORB_SLAM3_Stereo_TUM-VI.yaml"
+    assert main(["info", str(path)]) == 0
+    err = capsys.readouterr().err.splitlines()
+    warned = [x for x in err if "Camera2.k1..k4 differ" in x]
+    assert len(warned) == 1 and warned[0].startswith("lensdist info: warning: ")
+    assert not any("UserWarning" in x or "cams = " in x for x in err)

@@ -9,7 +9,8 @@ import contextlib
 import os
 import re
 import sys
-from collections.abc import Sequence
+import warnings
+from collections.abc import Callable, Sequence
 from types import ModuleType
 from typing import Any, NoReturn
 
@@ -79,6 +80,17 @@ def _message(e: BaseException) -> str:
     return f"internal error: {type(e).__name__}: {e} (LENSDIST_TRACEBACK=1 shows where)"
 
 
+def _warning_line(command: str, name: str) -> Callable[..., None]:
+    """``warnings.showwarning`` for a command: a library warning (a file read with a
+    note, a fit at its domain's edge) is one line naming the command, like an error —
+    not Python's two lines with the library's file, line number and source."""
+
+    def show(message: Any, category: Any, filename: Any, lineno: Any, *_: Any, **__: Any) -> None:
+        say(f"{command}: warning: {cli_words(name, str(message))}")
+
+    return show
+
+
 def _run(a: argparse.Namespace) -> int:
     if sys.stdout is None and a.command in ("invert", "info", "formats"):
         # print() would drop the command's report without a word.
@@ -96,7 +108,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         a = build_parser().parse_args(argv)
         name = a.command
         command = f"lensdist {name}"
-        return _run(a)
+        with warnings.catch_warnings():
+            warnings.showwarning = _warning_line(command, name)
+            return _run(a)
     except BrokenPipeError:
         # The reader went away (lensdist ... | head): stop quietly. Point stdout at devnull
         # so the interpreter's final flush does not raise again (Python's signal docs).
