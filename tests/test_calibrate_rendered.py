@@ -38,11 +38,11 @@ POSE_GRID = (PATTERN[0] + 2, PATTERN[1] + 2)
 #: Seed of the poses. On seed 3 the detector finds all 7 boards through every camera. Not
 #: every seed is as kind (measured with this file's renderer, 7 views): on seeds 0, 2 and 4
 #: cv2.findChessboardCorners misses one or two steeply tilted boards at the frame's edge,
-#: and on 0 one found view is 0.7 px off; and two of ld.calibrate's starts fail on
-#: other seeds even on the exact projections, reported rather than tested here — double
-#: sphere ends, converged and warning-free, in a local minimum (ξ ≈ 0.5, α ≈ 0.76,
-#: fx ≈ 470–500 for the true −0.2, 0.59, 250; RMS 0.004 px vs 5e-14 from the truth) on
-#: seeds 1 and 5, and EUCM on seed 0's five detected views reports converged at 123 px.
+#: and on 0 one found view is 0.7 px off. Two starts that failed on other seeds' exact
+#: projections are tested in tests/test_calibrate_wide.py — double sphere ended,
+#: converged and warning-free, in a local minimum (ξ ≈ 0.5, α ≈ 0.76, fx ≈ 470–500 for
+#: the true −0.2, 0.59, 250; RMS 0.004 px vs 5e-14 from the truth) on seeds 1 and 5, and
+#: EUCM on seed 0's first five views reported converged at 123 px.
 POSE_SEED = 3
 #: cv2.cornerSubPix's half-window (px). The default (11, 11) — a 23 px search window —
 #: spans whole squares where the board is small or steeply tilted (down to ~10 px a side

@@ -9,12 +9,17 @@ views."""
 
 from __future__ import annotations
 
+import importlib
+
 import cv2  # the oracle (pyproject's [test] extra)
 import numpy as np
 import pytest
-from test_calibrate_scenes import WIDE_SIZE, wide_scene
+from test_calibrate_scenes import WIDE_SIZE, project, target, wide_scene
 
 import lensdist as ld
+
+#: The module itself (``lensdist.calib.calibrate`` is the function of that name).
+_calibrate = importlib.import_module("lensdist.calib.calibrate")
 
 #: The lens of the rational-model scenes: an equidistant fisheye with small Kannala–Brandt
 #: terms, 120° across the 640 px width (f · 60° = 320 px), as real wide-angle lenses are
@@ -150,3 +155,74 @@ def test_direction_is_checked():
     obj, imgs, _ = wide_scene(FISHEYE, FISHEYE_K5, views=3, seed=0)
     with pytest.raises(ValueError, match="direction: expected 'distortion' or 'correction'"):
         ld.calibrate(obj, imgs, WIDE_SIZE, model="fov", direction="inverse")
+
+
+def _exact_views(name, seed, views):
+    """tests/test_calibrate_rendered.py's poses (wide_scene's for an 11 × 8 grid, 7 views
+    of ``seed``) with the 9 × 6 board's exact projections through FISHEYES[name]: the
+    first ``views`` of them, the truth and its k5."""
+    truth, (fx, fy), _ = FISHEYES[name]
+    k5 = (fx, fy, 0.0, 321.3, 318.2)
+    _, _, poses = wide_scene(truth, k5, views=7, seed=seed, nx=11, ny=8, square=0.025)
+    obj = target(9, 6, 0.025)
+    return obj, [project(truth, k5, r, t, obj) for r, t in poses[:views]], truth, k5
+
+
+#: Noiseless corners: the truth is recovered to round-off (measured: ≤ 2e-12 in fx, RMS
+#: ~5e-14 px; a local minimum is ≥ 1e-3 px and 200+ px off in fx). The reported σ are
+#: the round-off's too (~1e-12 px), so the bounds are absolute.
+EXACT_RMS_PX = 1e-9
+EXACT_PX = 1e-6  # fx, fy, cx, cy
+EXACT_PARAM = 1e-9  # the lens's parameters
+
+
+def _assert_exact(cal, truth, k5):
+    assert cal.converged and cal.warnings == (), cal.warnings
+    assert cal.rms_px < EXACT_RMS_PX, cal.rms_px
+    c = cal.camera
+    got = np.r_[c.fx, c.fy, c.cx, c.cy]
+    assert np.all(np.abs(got - np.r_[k5[0], k5[1], k5[3], k5[4]]) < EXACT_PX), got
+    assert np.all(np.abs(c.model.params - truth.params) < EXACT_PARAM), c.model.params
+
+
+@pytest.mark.parametrize("seed", [1, 5])
+def test_double_sphere_reaches_the_truth_not_the_valleys_other_minimum(seed):
+    """From the neutral start (ξ = α = 0) LM ended, converged and warning-free, at
+    ξ ≈ 0.50 / 0.61, α ≈ 0.757, fx ≈ 470 / 503 (RMS 0.0039 / 0.0015 px) for the true
+    −0.2, 0.59, 250: the other minimum of the (ξ, α, f) valley. The start at ξ = −0.3,
+    α = 0.5, both run to convergence (``_families.converge_all``), reaches the truth."""
+    obj, imgs, truth, k5 = _exact_views("double_sphere", seed, 7)
+    cal = ld.calibrate(obj, imgs, WIDE_SIZE, model="double_sphere", skew=False)
+    _assert_exact(cal, truth, k5)
+
+
+def test_eucm_retries_a_fit_far_above_its_points_misfit():
+    """On seed 0's first 5 views Zhang's K is fx = 40 for the true 305, and LM stopped there,
+    "converged", at 123 px RMS (fx = 42.9). A fit that far above the views' own misfit
+    (median 0.05 px) is tried again from Zhang's centred K (fx = 501) and a 90° one."""
+    obj, imgs, truth, k5 = _exact_views("eucm", 0, 5)
+    cal = ld.calibrate(obj, imgs, WIDE_SIZE, model="eucm", skew=False)
+    _assert_exact(cal, truth, k5)
+
+
+def test_a_fit_still_far_above_its_points_misfit_is_flagged(monkeypatch):
+    """Without the further starts the same views end at 123 px: never silently."""
+    monkeypatch.setattr(_calibrate, "_fallback_starts", lambda *args: [], raising=False)
+    obj, imgs, _, _ = _exact_views("eucm", 0, 5)
+    cal = ld.calibrate(obj, imgs, WIDE_SIZE, model="eucm", skew=False)
+    assert cal.rms_px > 100
+    assert any("far above what the views' points allow" in w for w in cal.warnings), cal.warnings
+
+
+def test_double_sphere_flags_a_second_minimum_that_fits_as_well():
+    """With 0.15 px noise on 7 views the valley's two minima fit within the noise (seed 1:
+    objective 16.41 px² at ξ = 0.52, α = 0.758, fx = 477 against 16.42 at the truth's
+    −0.20, 0.590, 250): the lower one is kept and the other reported, as its std (α's:
+    0.004) do not reach it."""
+    truth, (fx, fy), _ = FISHEYES["double_sphere"]
+    obj, imgs, _ = wide_scene(truth, (fx, fy, 0.0, 321.3, 318.2), views=7, noise=NOISE_PX, seed=1)
+    cal = ld.calibrate(obj, imgs, WIDE_SIZE, model="double_sphere", skew=False)
+    assert cal.converged
+    assert any("another start converged to a different camera" in w for w in cal.warnings), (
+        cal.warnings
+    )

@@ -46,6 +46,7 @@ def wide_starts(name: str, layout: Mapping[str, int], direction: str) -> list[ND
 
     - unified: ξ = 1, the parabolic mirror, inside the fisheye range (from ξ = 0, three of
       four scenes of a ξ = 0.9 camera stopped, "converged", at ξ ≈ 0 and RMS 2.7–3.7 px).
+    - double_sphere: ξ = −0.3, α = 0.5 (``DOUBLE_SPHERE_WIDE``, ``converge_all``).
 
     (FOV as a correction model needs none: from ω = 0.1 it converges in ~15 steps. Brown
     with a denominator has its own, ``calibrate._eucm_start``.) ``direction`` is the
@@ -56,13 +57,35 @@ def wide_starts(name: str, layout: Mapping[str, int], direction: str) -> list[ND
         t = start(name, layout)
         t[0] = UNIFIED_XI_WIDE
         out.append(t)
+    elif name == "double_sphere":
+        t = start(name, layout)
+        t[:2] = DOUBLE_SPHERE_WIDE
+        out.append(t)
     return out
+
+
+def converge_all(name: str) -> bool:
+    """Whether each of ``name``'s starts runs to convergence, the lowest final cost
+    winning, instead of the best after a few steps going on alone: the double sphere's
+    minima lie along one valley of (ξ, α, f) — f/(1 + ξ) and the r² term
+    α/(1 + ξ)² + ξ/(1 + ξ) fixed, the higher orders alone telling them apart — and fit
+    within 0.002–0.004 px of each other, too close for 8 steps to rank (measured on
+    7 views of a ξ = −0.2, α = 0.59 camera: from ξ = 0 or 0.5 LM ends, converged, at
+    ξ ≈ 0.5–0.6, α ≈ 0.757, fx ≈ 470–500 instead of 250 on seeds 1, 3, 5 and 8 of 16,
+    and the start at ξ = 0.5 led after 8 steps on seed 5)."""
+    return name == "double_sphere"
 
 
 #: EUCM's α starts here (see ``start``).
 EUCM_ALPHA_START = 0.5
 #: The unified model's wide-angle start (see ``wide_starts``).
 UNIFIED_XI_WIDE = 1.0
+#: The double sphere's wide-angle start (ξ, α): the side of ξ < 0 where basalt's TUM VI
+#: and EuRoC calibrations lie (ξ ≈ −0.2 to −0.3, α ≈ 0.55–0.6). From the neutral
+#: (0, 0) LM reaches the valley's other minimum at ξ ≈ 0.5 (``converge_all``) whenever
+#: Zhang's fx is above the true f/(1 + ξ); from here it reached the truth on all 48 scenes
+#: (seeds 0–15, 5–7 views).
+DOUBLE_SPHERE_WIDE = (-0.3, 0.5)
 
 
 def default_layout(name: str) -> dict[str, int]:

@@ -216,6 +216,17 @@ def intrinsics(hs: list[Array], image_size: tuple[int, int], skew: bool) -> Star
     return None
 
 
+def centred_intrinsics(hs: list[Array], image_size: tuple[int, int]) -> Array | None:
+    """K in Zhang's most assuming form (zero skew, the principal point at the image
+    centre; ``FORMS[2]``) whatever the view count: two unknowns, so a start where the
+    fuller forms, fitted to a strongly distorted lens's homographies, give nonsense (fx = 40
+    for the true 305 on 5 views of a 120° EUCM lens; this form: 501). ``None``: no camera."""
+    n = centring(image_size)
+    b = _centred([n @ hh for hh in hs])
+    k = None if b is None else _k_from_b(b)
+    return None if k is None else np.asarray(np.linalg.solve(n, k), np.float64)
+
+
 def pose(k: Array, h: Array) -> tuple[Array, Array]:
     """R (orthonormalized) and t of the view whose homography is ``h`` (Zhang, eq. 2),
     with the target in front of the camera (t_z > 0)."""

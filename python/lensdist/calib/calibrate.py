@@ -44,6 +44,17 @@ UNDETERMINED = 1e-12
 #: the best goes on: the wrong starts' costs are then 2–40× the right one's.
 START_STEPS = 8
 
+#: A fit is implausibly bad when its RMS is above BAD_FIT_PX — what a view may miss its
+#: own smooth image by before it is refused (``_planarity.MISFIT_PX``) — and above
+#: BAD_FIT_FACTOR times the views' median leave-one-out misfit (``_planarity``: noise of
+#: σ px adds ~2.4 σ to it, so a right fit's RMS is at most ~0.6× it plus the model's own
+#: error). LM from a wrong start can stop there, "converged" (123 px RMS, fx = 43 for the
+#: true 305, on 5 views of a 120° EUCM lens whose median misfit is 0.05 px); the fit is
+#: then tried from Zhang's most assuming K (``_zhang.centred_intrinsics``) and a
+#: 90°-field one, and flagged when still bad.
+BAD_FIT_PX = _planarity.MISFIT_PX
+BAD_FIT_FACTOR = 10.0
+
 #: Radii sampled when fitting Brown's radial terms to an EUCM's profile (``_eucm_start``).
 RADIAL_SAMPLES = 64
 
@@ -509,9 +520,17 @@ def _calibrate(
             eucm = _eucm_start(objs, imgs, size, skew, free, fam, theta)
             if eucm is not None:
                 starts.append(eucm)
-    res = _best_start(prob, starts, free)
+    converge_all = _families.converge_all(fam.name)
+    res, rivals = _best_start(prob, starts, free, converge_all)
     if not np.isfinite(res.cost):
         raise ValueError(_no_start_message(prob, starts[0], init is not None))
+    bad_rms = max(BAD_FIT_PX, BAD_FIT_FACTOR * _misfit_scale(objs, imgs))
+    if init is None and np.sqrt(2 * res.cost / m_points) > bad_rms:
+        more = _fallback_starts(objs, imgs, size, fam, free, starts)
+        if more:
+            again, others = _best_start(prob, more, free, converge_all)
+            if again.cost < res.cost:
+                res, rivals = again, others
     if not res.converged:
         warnings.append(f"Levenberg–Marquardt: {res.reason}")
     st = res.state
@@ -520,6 +539,14 @@ def _calibrate(
     sq = np.sum(resid * resid, axis=1)
     objective = float(np.sum(sq))
     per_view = np.sqrt(np.add.reduceat(sq, prob.starts) / np.diff([*prob.starts, m_points]))
+    rms = float(np.sqrt(objective / m_points))
+    if rms > bad_rms:
+        warnings.append(
+            f"the fit's RMS ({rms:.3g} px) is far above what the views' points allow (each "
+            f"is {_misfit_scale(objs, imgs):.3g} px, median RMS, from the smooth image of "
+            "its neighbours): LM stopped in a local minimum, or the model cannot fit the "
+            "lens; give init= or try another model"
+        )
     # The covariance from the Jacobian at the solution itself (one more evaluation).
     _, cache = prob.evaluate(st)
     if cache is not None and fam.direction == "distortion":
@@ -530,6 +557,7 @@ def _calibrate(
     jr = None if cache is None else _reduced_jacobian(prob.jacobian(st, cache), free, prob.bounds)
     cov, w = _covariance(jr, free, names, 2 * m_points - n_free, res.cost)
     warnings += w
+    warnings += _rival_minimum(res, rivals, free, names, cov, 2 * m_points - n_free)
     outliers = _outliers(per_view)
     if outliers:
         warnings.append(
@@ -551,7 +579,7 @@ def _calibrate(
     return Calibration(
         camera=camera,
         poses=tuple(Pose(r.copy(), t.copy()) for r, t in zip(st.rs, st.ts, strict=True)),
-        rms_px=float(np.sqrt(objective / m_points)),
+        rms_px=rms,
         objective=objective,
         per_view_rms=per_view,
         residuals=tuple(split),
@@ -617,20 +645,117 @@ def _eucm_start(
     return _lm.State(np.concatenate([a5, t]), rs, ts)
 
 
-def _best_start(prob: _Problem, starts: list[_lm.State], free: Mask) -> _lm.Result:
+def _misfit_scale(objs: list[Array], imgs: list[Array]) -> float:
+    """The views' median leave-one-out misfit (px, ``_planarity``): how far each point is
+    from the smooth image of its neighbours, the scale a right fit's residuals stay near."""
+    checker = _planarity.Checker()
+    return float(
+        np.median([checker.misfit(o[:, :2], i)[0] for o, i in zip(objs, imgs, strict=True)])
+    )
+
+
+def _fallback_starts(
+    objs: list[Array],
+    imgs: list[Array],
+    size: tuple[int, int],
+    fam: Family,
+    free: Mask,
+    starts: list[_lm.State],
+) -> list[_lm.State]:
+    """Starts for a fit that ended implausibly bad (``BAD_FIT_FACTOR``): each distortion
+    start of ``starts`` with the pinhole of Zhang's most assuming form and with a
+    90°-field one (f = half the image's larger side), both centred; the poses from each
+    (``_init_poses``). Held intrinsics keep their value."""
+    hs = _zhang.homographies([o[:, :2] for o in objs], imgs)
+    w, h = size
+    f = max(w, h) / 2
+    wide = np.array([[f, 0.0, (w - 1) / 2], [0.0, f, (h - 1) / 2], [0.0, 0.0, 1.0]])
+    ks = [_zhang.centred_intrinsics(hs, size), wide]
+    held = ~free[: len(INTRINSICS)]
+    out = []
+    for k in ks:
+        if k is None:
+            continue
+        k5 = np.array([k[0, 0], k[1, 1], 0.0, k[0, 2], k[1, 2]])
+        for st in starts:
+            a = st.a.copy()
+            a[: len(INTRINSICS)] = np.where(held, st.a[: len(INTRINSICS)], k5)
+            kk = np.array([[a[0], a[2], a[3]], [0.0, a[1], a[4]], [0.0, 0.0, 1.0]])
+            try:
+                rs, ts = _init_poses(kk, fam.model(a[len(INTRINSICS) :]), objs, imgs)
+            except ValueError:
+                continue  # no pose for a view under this start
+            out.append(_lm.State(a, rs, ts))
+    return out
+
+
+#: Another start's converged minimum is as good as the solution when its objective is
+#: within this many noise variances (σ² = objective / dof) of it — a likelihood-ratio
+#: test at ~3σ for one degree of freedom — and it is a different camera when a free
+#: parameter is more than RIVAL_Z of its std away. Measured on wide_scene's views of the
+#: ξ = −0.2, α = 0.59 double sphere with 0.15 px noise (7 and 12 views, seeds 0–9): on
+#: 4 of 20 the valley's two minima (ξ = −0.2 and 0.52–0.62, fx 250 and 476–506) came
+#: 0.65–2.3 σ² apart, 20–50 σ apart in α; on the others both starts met.
+RIVAL_CHI2 = 9.0
+RIVAL_Z = 3.5
+
+
+def _rival_minimum(
+    res: _lm.Result,
+    rivals: list[_lm.Result],
+    free: Mask,
+    names: tuple[str, ...],
+    cov: Array,
+    dof: int,
+) -> list[str]:
+    """A warning when another start converged to a different camera that the data cannot
+    tell from the solution (``RIVAL_CHI2``): the std then describe one of two minima."""
+    if dof <= 0 or not free.any():
+        return []
+    sigma2 = 2.0 * res.cost / dof
+    sd = np.sqrt(np.diag(cov))
+    idx = np.flatnonzero(free)
+    for r in rivals:
+        if not (r.converged and np.isfinite(r.cost)):
+            continue
+        chi2 = 2.0 * (r.cost - res.cost) / sigma2 if sigma2 > 0 else np.inf
+        with np.errstate(divide="ignore", invalid="ignore"):
+            z = np.abs(r.state.a[idx] - res.state.a[idx]) / sd[idx]
+        if chi2 < RIVAL_CHI2 and np.nanmax(z) > RIVAL_Z:
+            other = ", ".join(f"{names[i]} = {r.state.a[i]:.4g}" for i in idx)
+            return [
+                f"another start converged to a different camera that fits as well "
+                f"(objective {2 * r.cost:.4g} px² against {2 * res.cost:.4g}, "
+                f"{chi2:.2g} noise variances apart): {other}; the data do not choose "
+                "between the two and the std describe only this one — add views whose "
+                "points reach further out, or fix a parameter"
+            ]
+    return []
+
+
+def _best_start(
+    prob: _Problem, starts: list[_lm.State], free: Mask, converge_all: bool = False
+) -> tuple[_lm.Result, list[_lm.Result]]:
     """LM from the best of ``starts``: each runs START_STEPS Jacobians, the lowest cost goes
-    on to convergence (its iterations counted with the ones before). One start: plain LM."""
+    on to convergence (its iterations counted with the ones before); with ``converge_all``
+    (``_families.converge_all``) each runs to convergence and the lowest final cost wins,
+    the others' results returned too (else that list is empty). One start: plain LM."""
     run = lambda st, n: _lm.solve(  # noqa: E731
         prob.evaluate, prob.jacobian, st, free, prob.starts, n
     )
     if len(starts) == 1:
-        return run(starts[0], MAX_ITERATIONS)
+        return run(starts[0], MAX_ITERATIONS), []
+    if converge_all:
+        done = [run(st, MAX_ITERATIONS) for st in starts]
+        # The first start wins ties: the neutral one.
+        best = min(range(len(done)), key=lambda i: (done[i].cost, i))
+        return done[best], done[:best] + done[best + 1 :]
     tried = [run(st, START_STEPS) for st in starts]
     # The first start wins ties: the neutral one, whose results the docs quote.
     best = min(range(len(tried)), key=lambda i: (tried[i].cost, i))
     first = tried[best]
     if first.converged or not np.isfinite(first.cost):
-        return first
+        return first, []
     rest = run(first.state, MAX_ITERATIONS - first.iterations)
     return _lm.Result(
         rest.state,
@@ -640,7 +765,7 @@ def _best_start(prob: _Problem, starts: list[_lm.State], free: Mask) -> _lm.Resu
         rest.reason,
         rest.normal,
         rest.residuals,
-    )
+    ), []
 
 
 def _no_start_message(prob: _Problem, st: _lm.State, given: bool) -> str:
