@@ -21,10 +21,13 @@ from lensdist.formats._io import detect, dumps
 from lensdist.formats.colmap import (
     MODELS,
     camera_from_colmap,
+    colmap_image_files,
     colmap_params,
     read_cameras_text,
     read_colmap_images,
+    read_images_binary,
     represent,
+    write_images_binary,
 )
 
 DATA = Path(__file__).parent / "data" / "formats" / "colmap"
@@ -848,3 +851,104 @@ def test_undistorted_model_with_camera_zero_still_points_at_its_camera(tmp_path:
     ld.undistort_images(images, sparse, out)
     assert list(ld.read_all(out / "cameras.txt")) == ["0"]
     assert ld.colmap_image_cameras(out)["a.png"].model is None  # undistorted: a pinhole
+
+
+# --- images.bin ---------------------------------------------------------------------------------
+
+#: (image id, camera id, name) of the binary model: camera 0 is legal and kept.
+BIN_IMAGES = ((1, 0, "left/0001.png"), (2, 7, "right/0001.png"), (5, 0, "left/0002.png"))
+
+
+def pycolmap_binary_model(d: Path) -> pycolmap.Reconstruction:
+    """A model as COLMAP's mapper writes it (binary, rigs and frames included): cameras 0
+    and 7, three images in left/ and right/ with a few 2-D points, one 3-D point."""
+    rec = pycolmap.Reconstruction()
+    rec.add_camera_with_trivial_rig(
+        pycolmap.Camera(
+            model="OPENCV",
+            width=64,
+            height=48,
+            params=[50.0, 52.0, 32.0, 24.0, -0.1, 0.02, 0.001, -0.001],
+            camera_id=0,
+        )
+    )
+    rec.add_camera_with_trivial_rig(
+        pycolmap.Camera(
+            model="SIMPLE_RADIAL", width=64, height=48, params=[55.0, 31.0, 23.5, 0.05], camera_id=7
+        )
+    )
+    for iid, cid, name in BIN_IMAGES:
+        pts = [
+            pycolmap.Point2D(np.array(xy, float)) for xy in ((10 + iid, 20.5), (40.25, 30 + iid))
+        ]
+        image = pycolmap.Image(
+            name=name, camera_id=cid, image_id=iid, points2D=pycolmap.Point2DList(pts)
+        )
+        q = np.array([0.1 * iid, 0.2, -0.3, 1.0])
+        pose = pycolmap.Rigid3d(
+            pycolmap.Rotation3d(q / np.linalg.norm(q)), np.array([iid, 2.0, 3.5])
+        )
+        rec.add_image_with_trivial_frame(image, pose)
+    pid = rec.add_point3D(np.array([0.0, 0.0, 5.0]), pycolmap.Track())
+    rec.add_observation(pid, pycolmap.TrackElement(1, 0))
+    d.mkdir(parents=True, exist_ok=True)
+    rec.write_binary(str(d))
+    return rec
+
+
+def test_images_bin_reads_as_pycolmap_writes_it(tmp_path: Path) -> None:
+    d = tmp_path / "sparse" / "0"
+    rec = pycolmap_binary_model(d)
+    images = read_images_binary(d / "images.bin")
+    assert sorted((im.image_id, im.camera_id, im.name) for im in images) == sorted(BIN_IMAGES)
+    for im in images:
+        want = rec.images[im.image_id]
+        pose = want.cam_from_world()
+        qx, qy, qz, qw = pose.rotation.quat  # pycolmap: x, y, z, w; images.bin: w, x, y, z
+        assert im.qvec == (qw, qx, qy, qz) and im.tvec == tuple(pose.translation)
+        assert np.array_equal(
+            np.stack([im.points["x"], im.points["y"]], 1), [p.xy for p in want.points2D]
+        )
+        assert im.points["id"].tolist() == [p.point3D_id for p in want.points2D]
+    # Written back, the bytes are COLMAP's own.
+    assert write_images_binary(images) == (d / "images.bin").read_bytes()
+    assert read_colmap_images(d / "images.bin") == {n: str(c) for _, c, n in BIN_IMAGES}
+    # A binary model is a COLMAP project as a text one is: every image on its camera.
+    cams = ld.read_all(d / "cameras.bin")
+    assert sorted(cams) == ["0", "7"]
+    by_image = ld.colmap_image_cameras(d)
+    assert {n: c for n, c in by_image.items()} == {n: cams[str(c)] for _, c, n in BIN_IMAGES}
+    assert colmap_image_files(d, tmp_path / "images") == {
+        n: tmp_path / "images" / n for _, _, n in BIN_IMAGES
+    }
+
+
+def _cut(data: bytes, path: Path) -> list[tuple[bytes, str]]:
+    sizes = [64 + len(im.name) + 1 + 8 + 24 * len(im.points) for im in read_images_binary(path)]
+    last = 8 + sizes[0] + sizes[1]  # where the last image starts
+    return [
+        (data[:5], "truncated at byte 0"),
+        (data[: last + 10], f"truncated at byte {last} "),
+        (data[: last + 64 + 4], "no terminating NUL"),
+        (data[:-7], r"truncated at byte \d+ \(2 2-D points"),
+        (data + b"\0\0", "2 bytes after the last image"),
+        (struct.pack("<Q", 10**12) + data[8:], "claims 1000000000000 images"),
+        (data[:100], "claims 3 images in 100 bytes"),
+    ]
+
+
+def test_truncated_or_malformed_images_bin_is_one_line_naming_the_file(tmp_path: Path) -> None:
+    d = tmp_path / "sparse"
+    pycolmap_binary_model(d)
+    data = (d / "images.bin").read_bytes()
+    for bad, match in _cut(data, d / "images.bin"):
+        (d / "images.bin").write_bytes(bad)
+        with pytest.raises(FormatError, match=match) as e:
+            ld.colmap_image_cameras(d)
+        msg = str(e.value)
+        assert msg.startswith(f"{d / 'images.bin'}: ") and "\n" not in msg
+        assert "byte" in msg or "images in" in msg
+    # The last image's points: the error names the image.
+    (d / "images.bin").write_bytes(data[:-7])
+    with pytest.raises(FormatError, match=r"image 3 \(id \d, '[a-z]+/000\d\.png'\)"):
+        read_images_binary(d / "images.bin")

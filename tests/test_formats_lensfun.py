@@ -34,9 +34,6 @@ LENSFUN_F32_TOL_PX = 0.01
 #: float64 evaluations of one formula written two ways (Horner vs powers), or a map and
 #: its Newton inverse: a few ulps of coordinates ~1000 px.
 SAME_FORMULA_TOL_PX = 1e-9
-#: The ptlens fit of a map with linear term 1 (about 2 % of distortion at the corner of
-#: a 600 × 400 frame, a few pixels): a bound, not a goal — the fit is what ptlens allows.
-FIT_BOUND_PX = 10.0
 #: cv2.projectPoints computes in double too; the same polynomial, other rounding order.
 OPENCV_TOL_PX = 1e-8
 
@@ -394,13 +391,16 @@ def test_convert_to_lensfun():
     conv = ld.convert(old, "lensfun")
     assert conv.exact and conv.camera == old and conv.fidelity.max_px < SAME_FORMULA_TOL_PX
     # Master's d-rescaled one has linear term 1, which ptlens (linear term 1 − a − b − c)
-    # at the same K can only approximate: fitted, its fidelity measured.
+    # holds at another focal length, this one over d = 1 − a − b − c: fitted, and exact to
+    # the rounding of the maps.
     new = replace(old, model=ld.model("radial", [1.0, -0.02, 0.01, -0.004]))
     fit = ld.convert(new, "lensfun")
     assert not fit.exact and fit.camera.model is not None
     assert fit.camera.model.registry_name == "ptlens"
     assert fit.fidelity == ld.fidelity(new, fit.camera)
-    assert 0.0 < fit.fidelity.max_px < FIT_BOUND_PX
+    assert fit.fidelity.max_px < SAME_FORMULA_TOL_PX
+    a, b, c = fit.camera.model.params
+    assert fit.camera.fx == pytest.approx(new.fx / (1 - a - b - c), rel=1e-9)
 
 
 # --- writing: properties ---------------------------------------------------------------
@@ -614,3 +614,62 @@ def test_a_camera_read_at_an_image_size_is_written_with_the_files_texts(tmp_path
     # The same entries as the nominal reading writes: the file's own digits.
     assert out.read_text() == dumps(ld.read_all(PENTAX_V2), "lensfun")
     assert ld.read_all(out, image_size=(4000, 3000)) == cams
+
+
+# --- converting to Lensfun: the source camera's own mapping ------------------------------
+
+D300 = DATA.parent / "photomodeler" / "glimpse_tests_CalibrationReport.txt"
+D300_SIZE = (4288, 2848)
+#: The Nikon D300 PhotoModeler calibration (mm, pitches 5.59733 and 5.59702 µm, Brown k1 k2
+#: and a decentering term) converted to Lensfun: its ptlens fit, measured 0.343 px minimax
+#: (0.397 px least squares). Nearly all of it is the decentering term, which a radial model
+#: cannot hold (the same camera without it: 0.069 px; with square pixels too: 0.023 px).
+#: Before the source was fitted itself (it was given a full-frame square pitch and fy = fx
+#: first, another lens): 31.8 px either way.
+D300_LENSFUN_BOUND_PX = 0.36
+D300_LENSFUN_LSQ_BOUND_PX = 0.42
+#: A written converted camera read back: the file's shortest round-trip numbers give the
+#: same floats at the nominal image, so the map agrees to the rounding of the rescaling.
+WRITTEN_BACK_TOL_PX = 1e-9
+
+
+def _d300():
+    return ld.read(D300, image_size=D300_SIZE)
+
+
+def test_d300_converted_to_lensfun_is_the_source_lens():
+    src = _d300()
+    assert src.units == "mm" and src.pixel_pitch_mm[0] != src.pixel_pitch_mm[1]
+    conv = ld.convert(src, "lensfun")
+    cam = conv.camera
+    assert not conv.exact and cam.model.registry_name == "ptlens"
+    assert cam.fx == cam.fy and cam.pixel_pitch_mm[0] == cam.pixel_pitch_mm[1]
+    assert (cam.cx, cam.cy) == (src.cx, src.cy)
+    # The fidelity measures the fit only: the fitted camera against the source itself.
+    assert conv.fidelity == ld.fidelity(src, cam)
+    assert conv.fidelity.max_px < D300_LENSFUN_BOUND_PX
+    assert conv.lsq is not None and conv.lsq.max_px < D300_LENSFUN_LSQ_BOUND_PX
+    assert ld.convert(src, "lensfun", criterion="lsq").fidelity.max_px < D300_LENSFUN_LSQ_BOUND_PX
+    # Square pixels at the geometric mean of the pitches; the sensor (crop factor) follows.
+    assert cam.pixel_pitch_mm[0] == pytest.approx(math.sqrt(math.prod(src.pixel_pitch_mm)))
+    assert lf._check_writable(cam) is None
+
+
+def test_a_converted_camera_written_and_read_back_maps_alike(tmp_path):
+    cam = ld.convert(_d300(), "lensfun").camera
+    out = tmp_path / "d300.xml"
+    ld.write(cam, out, format="lensfun")
+    [back] = ld.read_all(out).values()
+    assert back.model == cam.model and dumps(back, "lensfun") == out.read_text()
+    # Lensfun stores no image size: read back at the nominal image, the same map in
+    # units of half the short side about the principal point.
+    k = back.unit_px / cam.unit_px
+    assert back.fx / back.unit_px == pytest.approx(cam.fx / cam.unit_px, rel=1e-15)
+
+    def to_back(q):
+        return (q - [cam.cx, cam.cy]) * k + [back.cx, back.cy]
+
+    q = cam.frame_grid(2_000).reshape(-1, 2)
+    ideal = np.asarray(cam.undistort_pixels(q))
+    got = np.asarray(back.undistort_pixels(to_back(q)))
+    assert np.abs(got - to_back(ideal)).max() / k < WRITTEN_BACK_TOL_PX

@@ -9,6 +9,7 @@ from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
+import pycolmap
 import pytest
 
 import lensdist as ld
@@ -607,3 +608,138 @@ def test_progress_bar_shows_on_a_terminal_that_reports_no_size():
     assert max(len(line) for line in shown.replace("\r", "\n").splitlines()) <= (
         batch.FALLBACK_COLUMNS
     )
+
+
+# --- a binary COLMAP model (the mapper's default: sparse/0/*.bin) -----------------------
+
+#: (image id, camera id, name): camera 0 is legal and kept.
+BIN_IMAGES = ((1, 0, "left/0001.png"), (2, 7, "right/0001.png"), (5, 0, "left/0002.png"))
+
+
+def binary_model(tmp_path: Path) -> tuple[Path, Path]:
+    """sparse/0 as COLMAP's mapper writes it (cameras, images, points3D, rigs, frames as
+    .bin, by pycolmap), cameras 0 and 7, and its images under images/left, images/right."""
+    rec = pycolmap.Reconstruction()
+    for cid, model, params in (
+        (0, "OPENCV", [50.0, 52.0, 32.0, 24.0, -0.1, 0.02, 0.001, -0.001]),
+        (7, "SIMPLE_RADIAL", [55.0, 31.0, 23.5, 0.05]),
+    ):
+        rec.add_camera_with_trivial_rig(
+            pycolmap.Camera(model=model, width=W, height=H, params=params, camera_id=cid)
+        )
+    for iid, cid, name in BIN_IMAGES:
+        xy = ((10.0 + iid, 20.5), (40.25, 30.0 + iid), (2.0, 3.0))
+        pts = pycolmap.Point2DList([pycolmap.Point2D(np.array(p)) for p in xy])
+        image = pycolmap.Image(name=name, camera_id=cid, image_id=iid, points2D=pts)
+        q = np.array([0.1 * iid, 0.2, -0.3, 1.0])
+        pose = pycolmap.Rigid3d(pycolmap.Rotation3d(q / np.linalg.norm(q)), np.array([iid, 2, 3.5]))
+        rec.add_image_with_trivial_frame(image, pose)
+    pid = rec.add_point3D(np.array([0.0, 0.0, 5.0]), pycolmap.Track())
+    rec.add_observation(pid, pycolmap.TrackElement(1, 0))
+    d = tmp_path / "sparse" / "0"
+    d.mkdir(parents=True)
+    rec.write_binary(str(d))
+    images = tmp_path / "images"
+    for i, (_, _, name) in enumerate(BIN_IMAGES):
+        (images / name).parent.mkdir(parents=True, exist_ok=True)
+        ld.write_image(images / name, picture(i))
+    return d, images
+
+
+def _check_output_model(d: Path, out: Path) -> pycolmap.Reconstruction:
+    """pycolmap reads the output: every image on its camera, names and poses as they
+    were, the cameras pinhole; returns it."""
+    before, after = pycolmap.Reconstruction(str(d)), pycolmap.Reconstruction(str(out))
+    assert sorted(after.images) == sorted(before.images)
+    for iid, im in after.images.items():
+        was = before.images[iid]
+        assert (im.camera_id, im.name) == (was.camera_id, was.name)
+        assert (out / im.name).is_file()
+        a, b = im.cam_from_world(), was.cam_from_world()
+        assert np.array_equal(a.rotation.quat, b.rotation.quat)
+        assert np.array_equal(a.translation, b.translation)
+        assert [p.point3D_id for p in im.points2D] == [p.point3D_id for p in was.points2D]
+    assert sorted(after.cameras) == [0, 7]
+    assert {c.model.name for c in after.cameras.values()} <= {"PINHOLE", "SIMPLE_PINHOLE"}
+    assert after.num_points3D() == before.num_points3D() == 1
+    return after
+
+
+def test_colmap_binary_model_undistorts_as_a_text_one(tmp_path, capsys):
+    d, images = binary_model(tmp_path)
+    assert sorted(p.name for p in d.iterdir()) == [
+        "cameras.bin",
+        "frames.bin",
+        "images.bin",
+        "points3D.bin",
+        "rigs.bin",
+    ]
+    # The same model as text, the form lensdist read before: the reference.
+    text = tmp_path / "sparse" / "text"
+    text.mkdir()
+    pycolmap.Reconstruction(str(d)).write_text(str(text))
+    ref = ld.undistort_images(images, text, tmp_path / "ref")
+    assert ref.ok and len(ref.written) == 3
+
+    out = tmp_path / "out"
+    rc = main(["undistort-images", str(d), str(images), "-o", str(out)])
+    err = capsys.readouterr().err
+    assert rc == 0, err
+    assert "written 3, skipped 0, failed 0 of 3" in err
+    # The output model mirrors the input's form: binary in, binary out, nothing as text.
+    assert sorted(p.name for p in out.iterdir() if p.is_file()) == [
+        "cameras.bin",
+        "frames.bin",
+        "images.bin",
+        "points3D.bin",
+        "rigs.bin",
+    ]
+    for name in ("points3D.bin", "rigs.bin", "frames.bin"):
+        assert (out / name).read_bytes() == (d / name).read_bytes()
+    # A rerun finds the same model beside its images and resumes.
+    assert main(["undistort-images", str(d), str(images), "-o", str(out)]) == 0
+    assert "written 0, skipped 3, failed 0 of 3" in capsys.readouterr().err
+    after = _check_output_model(d, out)
+    # Images, cameras and 2-D points exactly as from the text model.
+    cams = ld.read_all(d / "cameras.bin")
+    for _, cid, name in BIN_IMAGES:
+        got, _ = ld.read_image(out / name)
+        assert np.array_equal(got, ld.read_image(tmp_path / "ref" / name)[0])
+        assert np.array_equal(
+            got, ld.undistort_image(ld.read_image(images / name)[0], cams[str(cid)])
+        )
+    assert ld.read_all(out / "cameras.bin") == ld.read_all(tmp_path / "ref" / "cameras.txt")
+    from_text = pycolmap.Reconstruction(str(tmp_path / "ref"))
+    for iid, im in after.images.items():
+        want = np.array([p.xy for p in from_text.images[iid].points2D])
+        got_xy = np.array([p.xy for p in im.points2D])
+        # pycolmap's images.txt holds the input points to 17 significant digits.
+        assert np.allclose(got_xy, want, rtol=0, atol=1e-9)
+        was = cams[str(im.camera_id)]
+        xy = np.array([p.xy for p in pycolmap.Reconstruction(str(d)).images[iid].points2D])
+        ideal = np.asarray(was.undistort_pixels(xy - 0.5, was.pinhole())) + 0.5
+        assert np.array_equal(got_xy, ideal)
+
+    # The Python API, and its cameras.bin given in place of the folder, write the same.
+    for spec in (d, d / "cameras.bin"):
+        again = tmp_path / f"api-{spec.name}"
+        r = ld.undistort_images(images, spec, again)
+        assert r.ok and len(r.written) == 3
+        for name in ("cameras.bin", "images.bin"):
+            assert (again / name).read_bytes() == (out / name).read_bytes()
+    # Distorting keeps images.bin as it was (the frames its points were measured in).
+    r = ld.distort_images(images, d, tmp_path / "dist")
+    assert r.ok
+    assert (tmp_path / "dist" / "images.bin").read_bytes() == (d / "images.bin").read_bytes()
+
+
+def test_colmap_truncated_images_bin_is_one_line_naming_it(tmp_path, capsys):
+    d, images = binary_model(tmp_path)
+    data = (d / "images.bin").read_bytes()
+    (d / "images.bin").write_bytes(data[:-5])
+    rc = main(["undistort-images", str(d), str(images), "-o", str(tmp_path / "out")])
+    err = capsys.readouterr().err.strip()
+    assert rc != 0
+    line = [ln for ln in err.splitlines() if "images.bin" in ln]
+    assert len(line) == 1 and "truncated at byte" in line[0] and "image 3 (id" in line[0]
+    assert not (tmp_path / "out").exists() or not any((tmp_path / "out").iterdir())

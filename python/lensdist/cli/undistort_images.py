@@ -127,9 +127,10 @@ def _add_args(p: argparse.ArgumentParser, undistort: bool) -> None:
         metavar="CAMERA_OR_PROJECT",
         help="a camera file of any readable format (FILE#NAME for one of several), or a "
         "project mapping images to cameras: Metashape cameras.xml (labels = file names or "
-        "stems), a COLMAP model folder or its cameras.txt beside images.txt (an IMAGE "
-        "folder is then COLMAP's image folder: the model's images under it, subfolders "
-        "included, each written under its images.txt name), Pix4D's "
+        "stems), a COLMAP model folder (text or binary: the output model has the input's "
+        "form) or its cameras.txt/.bin beside images.txt/.bin (an IMAGE folder is then "
+        "COLMAP's image folder: the model's images under it, subfolders included, each "
+        "written under its name in the model), Pix4D's "
         "calibrated_camera_parameters.txt; left out with --lensfun",
     )
     p.add_argument(

@@ -1,5 +1,5 @@
 """COLMAP: ``cameras.txt`` (format ``colmap``), ``cameras.bin`` (format ``colmap-bin``) and
-the image → camera table of ``images.txt``.
+the image → camera table of ``images.txt`` or ``images.bin``.
 
 **Files.** ``cameras.txt`` holds comment lines starting with ``#`` and one line per camera,
 ``CAMERA_ID MODEL WIDTH HEIGHT PARAMS[]``, the parameters in the order of the model's
@@ -14,6 +14,20 @@ the 2-D points; :func:`read_colmap_images` reads which camera each image uses an
 :func:`colmap_image_cameras` (``ld.colmap_image_cameras(model_dir)``) gives every image
 its :class:`~lensdist.Camera`. A ``cameras.txt`` is read on its own; ``images.txt`` is
 never needed for it.
+
+**Binary models.** COLMAP's mapper writes ``sparse/0/{cameras,images,points3D}.bin`` by
+default; such a folder is a project as a text one is. ``images.bin`` is little-endian
+(``ReadImagesBinary`` / ``WriteImagesBinary`` of COLMAP's
+``src/colmap/scene/reconstruction_io_binary.cc``): a uint64 image count, then per image a
+uint32 image id, the pose qvec (w, x, y, z) and tvec as float64, a uint32 camera id, the
+name ending in a NUL byte, a uint64 count of 2-D points and per point x, y as float64 and
+a uint64 point3D id. Image and camera ids are kept as stored (camera 0 included). A model
+folder's files are looked up text first (``cameras.txt``, then ``cameras.bin``; the same
+for ``images``). A truncated or malformed ``images.bin`` is a ``FormatError`` naming the
+file, the byte offset and the image. ``ld.undistort_images`` writes its output model in
+the input's form: ``images.bin`` beside ``cameras.bin`` (``points3D.bin``, ``rigs.bin``
+and ``frames.bin`` copied) for a binary model, the text files for a text one, since COLMAP
+reads a model only when its files are all of one form.
 
 **Sources.** COLMAP's ``src/colmap/sensor/models.h`` (each model's ``params_info``,
 ``ImgFromCam``, ``CamFromImg`` and ``Distortion``; ``models/brown_conrady.h``),
@@ -116,6 +130,8 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, replace
 from pathlib import Path, PurePosixPath
 from typing import Any
+
+import numpy as np
 
 from .._model import Model
 from ..brown import Brown
@@ -627,11 +643,117 @@ def represent(camera: Camera) -> Camera:
 # --- images.txt and model folders ---------------------------------------------------------
 
 
+@dataclass(frozen=True)
+class ColmapImage:
+    """One image of a COLMAP ``images.bin``: ids as stored (uint32 image and camera ids),
+    the pose cam_from_world (qvec w, x, y, z; tvec), the name and the 2-D points
+    (``points``: a structured array of x, y as float64 and point3D_id as uint64)."""
+
+    image_id: int
+    qvec: tuple[float, float, float, float]
+    tvec: tuple[float, float, float]
+    camera_id: int
+    name: str
+    points: Any  # np.ndarray of POINT2D_DTYPE
+
+
+#: One 2-D point of ``images.bin``: x, y (float64) and its point3D_id (uint64).
+POINT2D_DTYPE = np.dtype([("x", "<f8"), ("y", "<f8"), ("id", "<u8")])
+_IMAGE_HEAD = struct.Struct("<I7dI")
+#: The fewest bytes an image takes in images.bin (head, empty name's NUL, point count).
+_MIN_IMAGE = _IMAGE_HEAD.size + 1 + 8
+
+
+def read_images_binary(path: str | Path) -> list[ColmapImage]:
+    """Every image of a COLMAP ``images.bin`` (little-endian: uint64 count; per image
+    uint32 image_id, qvec w x y z and tvec as float64, uint32 camera_id, the name ending in
+    NUL, uint64 point count and per point x, y as float64 and uint64 point3D_id —
+    ``ReadImagesBinary`` of COLMAP's ``scene/reconstruction_io_binary.cc``)."""
+    p = Path(path)
+    try:
+        data = p.read_bytes()
+    except OSError as e:
+        raise FormatError(p, e.strerror or str(e)) from None
+    at = 0
+
+    def short(what: str, n: int) -> FormatError:
+        return FormatError(
+            p, f"truncated at byte {at} (needs {n} more bytes for {what})", field=what
+        )
+
+    if len(data) < 8:
+        raise short("number of images", 8 - len(data))
+    (count,) = struct.unpack_from("<Q", data, 0)
+    at = 8
+    if count * _MIN_IMAGE > len(data) - at:
+        raise FormatError(p, f"claims {count} images in {len(data)} bytes", field="count")
+    out: list[ColmapImage] = []
+    ids: set[int] = set()
+    names: set[str] = set()
+    for i in range(count):
+        what = f"image {i + 1}"
+        if at + _IMAGE_HEAD.size > len(data):
+            raise short(what, at + _IMAGE_HEAD.size - len(data))
+        iid, qw, qx, qy, qz, tx, ty, tz, cid = _IMAGE_HEAD.unpack_from(data, at)
+        what = f"image {i + 1} (id {iid})"
+        if not all(math.isfinite(v) for v in (qw, qx, qy, qz, tx, ty, tz)):
+            raise FormatError(p, f"non-finite pose at byte {at}", field=what)
+        if iid in ids:
+            raise FormatError(p, f"image id {iid} is defined twice (byte {at})", field=what)
+        at += _IMAGE_HEAD.size
+        end = data.find(b"\0", at)
+        if end < 0:
+            raise FormatError(
+                p, f"truncated at byte {at} (the name has no terminating NUL)", field=what
+            )
+        name = data[at:end].decode("utf-8", "surrogateescape")
+        if name in names:
+            raise FormatError(p, f"image {name!r} is listed twice (byte {at})", field=what)
+        at = end + 1
+        what = f"image {i + 1} (id {iid}, {name!r})"
+        if at + 8 > len(data):
+            raise short(f"{what} number of 2-D points", at + 8 - len(data))
+        (n,) = struct.unpack_from("<Q", data, at)
+        at += 8
+        if n * POINT2D_DTYPE.itemsize > len(data) - at:
+            raise FormatError(
+                p,
+                f"truncated at byte {at} ({n} 2-D points need {n * POINT2D_DTYPE.itemsize} "
+                f"bytes, {len(data) - at} left)",
+                field=what,
+            )
+        pts = np.frombuffer(data, POINT2D_DTYPE, n, at).copy()
+        at += n * POINT2D_DTYPE.itemsize
+        out.append(ColmapImage(iid, (qw, qx, qy, qz), (tx, ty, tz), cid, name, pts))
+        ids.add(iid)
+        names.add(name)
+    if at != len(data):
+        raise FormatError(
+            p, f"{len(data) - at} bytes after the last image (byte {at})", field="end"
+        )
+    return out
+
+
+def write_images_binary(images: Sequence[ColmapImage]) -> bytes:
+    """COLMAP ``images.bin`` holding ``images`` (the layout of :func:`read_images_binary`)."""
+    parts = [struct.pack("<Q", len(images))]
+    for im in images:
+        parts.append(_IMAGE_HEAD.pack(im.image_id, *im.qvec, *im.tvec, im.camera_id))
+        parts.append(im.name.encode("utf-8", "surrogateescape") + b"\0")
+        pts = np.asarray(im.points, POINT2D_DTYPE)
+        parts.append(struct.pack("<Q", len(pts)))
+        parts.append(pts.tobytes())
+    return b"".join(parts)
+
+
 def read_colmap_images(path: str | Path) -> dict[str, str]:
     """Image name → camera id (as the camera's name in ``ld.read_all``: "1", "2", …) from
-    a COLMAP ``images.txt``. The image name is the rest of the line after CAMERA_ID
-    (COLMAP's own reader stops at the first space; names without spaces read the same)."""
+    a COLMAP ``images.txt`` or ``images.bin`` (by its ending). In ``images.txt`` the image
+    name is the rest of the line after CAMERA_ID (COLMAP's own reader stops at the first
+    space; names without spaces read the same)."""
     p = Path(path)
+    if p.suffix.lower() == ".bin":
+        return {im.name: str(im.camera_id) for im in read_images_binary(p)}
     try:
         text = p.read_text(encoding="utf-8-sig", errors="surrogateescape")
     except OSError as e:
@@ -679,17 +801,25 @@ def colmap_cameras_file(model_dir: str | Path) -> tuple[Path, str]:
     raise FormatError(d, "no cameras.txt or cameras.bin in this folder (not a COLMAP model)")
 
 
+def colmap_images_file(model_dir: str | Path) -> Path:
+    """The images file of a COLMAP model folder: ``images.txt``, else ``images.bin`` (the
+    same preference as :func:`colmap_cameras_file`); its ending gives its form."""
+    d = Path(model_dir)
+    for name in ("images.txt", "images.bin"):
+        if (d / name).is_file():
+            return d / name
+    raise FormatError(d, "no images.txt or images.bin in this COLMAP model folder")
+
+
 def colmap_image_cameras(model_dir: str | Path) -> dict[str, Camera]:
     """Image name → its :class:`~lensdist.Camera` for a COLMAP model folder (the one
-    holding ``cameras.txt`` or ``cameras.bin``, and ``images.txt``)."""
+    holding ``cameras.txt`` or ``cameras.bin``, and ``images.txt`` or ``images.bin``)."""
     d = Path(model_dir)
     from ._io import read_all
 
     cams_path, fmt = colmap_cameras_file(d)
     cams = read_all(cams_path, fmt)
-    images_path = d / "images.txt"
-    if not images_path.exists():
-        raise FormatError(d, "no images.txt in this COLMAP model folder")
+    images_path = colmap_images_file(d)
     out = {}
     for image, cid in read_colmap_images(images_path).items():
         if cid not in cams:
@@ -709,17 +839,17 @@ def colmap_image_files(model_dir: str | Path, image_dir: str | Path) -> dict[str
     (``--image_path``), subfolders included — a rig's ``left/0001.png`` and
     ``right/0001.png`` — and reads it from ``image_path / NAME``; so does this, and an
     undistorted image is written under the same NAME in the output folder, where the
-    output ``images.txt`` names it. The files are not checked for existence here. A name
-    that is absolute or climbs out with ``..`` is a ``FormatError``: it names no file
-    under any image folder."""
-    d = Path(model_dir)
+    output ``images.txt`` (``images.bin``) names it. The files are not checked for
+    existence here. A name that is absolute or climbs out with ``..`` is a
+    ``FormatError``: it names no file under any image folder."""
+    images_path = colmap_images_file(model_dir)
     root = Path(image_dir)
     out: dict[str, Path] = {}
-    for name in read_colmap_images(d / "images.txt"):
+    for name in read_colmap_images(images_path):
         parts = PurePosixPath(name.replace("\\", "/")).parts
         if not parts or parts[0] == "/" or ".." in parts or ":" in parts[0]:
             raise FormatError(
-                d / "images.txt",
+                images_path,
                 f"image name {name!r} is not a path inside the image folder",
                 field="NAME",
             )
@@ -757,10 +887,15 @@ FORMATS: tuple[Format, ...] = (
 __all__ = [
     "FORMATS",
     "MODELS",
+    "POINT2D_DTYPE",
+    "ColmapImage",
     "camera_from_colmap",
     "colmap_cameras_file",
     "colmap_image_cameras",
     "colmap_image_files",
+    "colmap_images_file",
     "colmap_params",
     "read_colmap_images",
+    "read_images_binary",
+    "write_images_binary",
 ]

@@ -147,7 +147,14 @@ image size: a camera of another size is read back at the nominal one. Cameras of
 (same maker, model, mount, crop factor, aspect ratio, centre and type) share a `<lens>`;
 the name "X @ f mm" gives the maker (X's first word) and the model (X), which read back
 as the same name. Other cameras are refused
-(`NotRepresentable`); `ld.convert(camera, "lensfun")` fits a ptlens model.
+(`NotRepresentable`); `ld.convert(camera, "lensfun")` fits a ptlens model to the camera
+itself, over its frame: the ideal ray of each pixel as an ideal pixel of a square-pixel K
+(fx = fy = √(fx·fy), the pitch √(pitch_x·pitch_y): the source's focal length in mm, its
+crop factor from that pitch; a camera without a pitch is put on a full-frame sensor),
+the principal point kept. The fit is of r (k0 + k1 r + k2 r² + k3 r³), which is ptlens
+at the focal length that leaves r = 1 where it is: the focal length (and the `focal`
+written) is the one the fit finds, as for a Lensfun calibration; a fit that has no such
+focal length (a wide fisheye's) is ptlens at the square K.
 """
 
 from __future__ import annotations
@@ -163,10 +170,12 @@ from typing import Any
 from xml.etree import ElementTree as ET
 from xml.sax.saxutils import escape, quoteattr
 
+import numpy as np
+
 from ..camera import Camera
 from ..zoo import model as build_model
 from ._base import Format, FormatError, NotRepresentable
-from ._represent import fit_camera
+from ._represent import _CRITERION, FIT_POINTS, _Fit, _lsq, _start
 
 #: The 35 mm frame's diagonal (Lensfun's `hypot (36.0, 24.0)`): what crop factors divide.
 DIAGONAL_35MM = math.hypot(36.0, 24.0)
@@ -843,19 +852,94 @@ def _represent(camera: Camera) -> Camera:
             return camera
         except NotRepresentable:
             pass
-    w, h = camera.size
-    unit = min(w, h) / 2
-    pitch = camera.pixel_pitch_mm
-    if pitch is None or pitch[0] != pitch[1]:
-        # No sensor size: a full-frame (crop factor 1) sensor of this aspect ratio.
-        p = DIAGONAL_35MM / math.hypot(w, h)
-        pitch = (p, p)
-    # K is kept: ptlens's linear term 1 − a − b − c then has to stand for the source's
-    # scale at the centre, so a map with linear term 1 (Lensfun master's d-rescaled terms)
-    # is fitted, not reproduced; the fidelity says by how much.
-    base = replace(camera, pixel_pitch_mm=pitch, skew=0.0, fy=camera.fx, source=None)
-    fitted = fit_camera(base, "ptlens", "distortion", "scaled", {"k": 3}, unit)
+    target = _target(camera)
+    # The source camera itself is fitted, into the target's pixel grid and units: a camera
+    # given a square pitch or fy = fx before the fit would be another lens (a model in mm
+    # means other mm at another pitch), and the fit would reproduce that one. The fit is of
+    # `radial` r (k0 + k1 r + k2 r² + k3 r³), which is ptlens with a free focal length.
+    minimax = _CRITERION.get() == "minimax"
+    fit = _fit_into(camera, target, "radial", {"k": 4})
+    fitted = _as_ptlens(fit.refined()) if minimax else None
+    if fitted is None:
+        fitted = _as_ptlens(fit.camera(fit.lsq))
+    if fitted is None:
+        # No focal length makes the fitted map a ptlens one (a wide fisheye's fit): ptlens
+        # at the target's focal length.
+        fit = _fit_into(camera, target, "ptlens", {"k": 3})
+        fitted = fit.refined() if minimax else fit.camera(fit.lsq)
     return replace(fitted, convention="lensfun")
+
+
+def _as_ptlens(cam: Camera) -> Camera | None:
+    """A `radial` (k0, k1, k2, k3) camera as the same map in ptlens at fx = fy = s · f:
+    with r' = s r the ideal radius at that focal length, r (k0 + k1 r + k2 r² + k3 r³) =
+    r' (k0/s + k1/s² r' + k2/s³ r'² + k3/s⁴ r'³), ptlens when the four sum to 1 (r' = 1 is
+    left where it is): s⁴ = k0 s³ + k1 s² + k2 s + k3, its positive root nearest 1, and
+    c = k1/s², b = k2/s³, a = k3/s⁴. ``None`` when there is no such root."""
+    assert cam.model is not None
+    k = [float(v) for v in cam.model.params]
+    roots = np.roots([1.0, -k[0], -k[1], -k[2], -k[3]])
+    real = [float(r.real) for r in roots if abs(r.imag) <= 1e-9 * abs(r) and r.real > 0]
+    if not real:
+        return None
+    s = min(real, key=lambda r: abs(math.log(r)))
+    for _ in range(8):  # Newton on the root, to the last digits
+        g = s**4 - k[0] * s**3 - k[1] * s**2 - k[2] * s - k[3]
+        dg = 4 * s**3 - 3 * k[0] * s**2 - 2 * k[1] * s - k[2]
+        if dg == 0.0:
+            break
+        s -= g / dg
+    if not (math.isfinite(s) and s > 0):
+        return None
+    terms = [k[3] / s**4, k[2] / s**3, k[1] / s**2]
+    if not all(math.isfinite(t) for t in terms):
+        return None
+    model = build_model("ptlens", terms, "distortion")
+    return replace(cam, fx=cam.fx * s, fy=cam.fy * s, model=model)
+
+
+def _fit_into(camera: Camera, target: Camera, family: str, layout: Mapping[str, int]) -> _Fit:
+    """The least-squares fit of a distortion model of ``family`` at ``layout``, in
+    ``target``'s K and units, to ``camera`` over its frame (``_represent.fit_camera``'s
+    fit, for a target whose K is not the source's): each grid pixel's distorted position
+    and the exact ideal position of its ray as an ideal pixel of ``target``."""
+    p = camera.frame_grid(FIT_POINTS).reshape(-1, 2)
+    ideal_px = np.asarray(camera.undistort_pixels(p, target))
+    ok = np.isfinite(ideal_px).all(axis=1)
+    if ok.sum() < 10:
+        raise ValueError(
+            f"Camera {camera.name!r}: too few pixels of the frame have an ideal position "
+            f"to fit a {family} model"
+        )
+    src = np.asarray(target.to_model(ideal_px[ok]))
+    dst = np.asarray(target.to_model(p[ok]))
+    scale = np.array(target.model_scale())
+    lsq = _lsq(_start(family, layout, "distortion"), src, dst, scale)
+    return _Fit(target, src, dst, scale, "distortion", lsq)
+
+
+def _target(camera: Camera) -> Camera:
+    """The pinhole camera a fit to ``camera`` is made in: units "scaled" with r = 1 at half
+    the short side, the principal point kept, no skew, square pixels and a square pitch
+    (Lensfun's crop factor). fx = fy is the geometric mean of fx and fy at the geometric
+    mean of the pitches, which keeps the focal length in mm (f = fx·pitch_x = fy·pitch_y);
+    each is kept when square. A camera without a pitch is on a full-frame (crop factor 1)
+    sensor of its aspect ratio (the pitch does not enter its pixel mapping)."""
+    w, h = camera.size
+    fx, fy = camera.fx, camera.fy
+    f = fx if fx == fy else math.copysign(math.sqrt(abs(fx * fy)), fx)
+    pitch = camera.pixel_pitch_mm
+    if pitch is None:
+        p = DIAGONAL_35MM / math.hypot(w, h)
+    elif pitch[0] == pitch[1]:
+        p = pitch[0]
+    else:
+        # The same focal length in mm: f_mm = fx · pitch_x = fy · pitch_y for a camera in mm.
+        p = math.sqrt(pitch[0] * pitch[1])
+    return replace(
+        camera, fx=f, fy=f, skew=0.0, model=None, units="scaled", unit_px=min(w, h) / 2,
+        pixel_pitch_mm=(p, p), source=None,
+    )  # fmt: skip
 
 
 def _detect(head: str, path: Path) -> bool:

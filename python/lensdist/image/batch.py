@@ -312,7 +312,9 @@ def _source(camera_or_project: Any) -> _Source:
         return _Source("metashape", by_image=metashape_image_cameras(p), path=p, format=f.name)
     if f.name == "pix4d-txt":
         return _Source("pix4d", by_image=pix4d_image_cameras(p), path=p, format=f.name)
-    if f.name in ("colmap", "colmap-bin") and (p.parent / "images.txt").exists():
+    if f.name in ("colmap", "colmap-bin") and any(
+        (p.parent / n).is_file() for n in ("images.txt", "images.bin")
+    ):
         return _Source(
             "colmap",
             by_image=colmap_image_cameras(p.parent),
@@ -414,17 +416,42 @@ def _camera_files(
     return files
 
 
+def _moved_points(cam: Camera, new: Camera, xy: np.ndarray) -> tuple[np.ndarray, int]:
+    """COLMAP 2-D points ``xy`` (N×2, COLMAP's origin) of camera ``cam`` at their ideal
+    positions in ``new``; a point with none keeps its position and is counted."""
+    uv = cam.undistort_pixels(xy - COLMAP_ORIGIN, new)
+    moved = np.asarray(uv, dtype=float) + COLMAP_ORIGIN
+    ok = np.isfinite(moved).all(axis=1)
+    moved[~ok] = xy[~ok]
+    return moved, int((~ok).sum())
+
+
 def _colmap_images(
     src: _Source, cams: dict[str, Camera], news: dict[str, Camera], undistort: bool
-) -> tuple[bytes, int]:
-    """COLMAP's images.txt for the outputs: poses as they were; with ``undistort``, every
-    2-D point moved to its ideal position in the new camera (a point with none keeps its
-    position and is counted)."""
+) -> tuple[str, bytes, int]:
+    """The file name and content of COLMAP's image list for the outputs, in the input's
+    form (``images.txt`` or ``images.bin``): ids, names and poses as they were; with
+    ``undistort``, every 2-D point moved to its ideal position in the new camera (a point
+    with none keeps its position and is counted)."""
+    from ..formats.colmap import colmap_images_file, read_images_binary, write_images_binary
+
     assert src.colmap_dir is not None
-    path = src.colmap_dir / "images.txt"
+    path = colmap_images_file(src.colmap_dir)
+    if path.suffix.lower() == ".bin":
+        if not undistort:
+            return path.name, path.read_bytes(), 0
+        images = read_images_binary(path)
+        bad = 0
+        for im in images:
+            if len(im.points):
+                xy = np.stack([im.points["x"], im.points["y"]], axis=1)
+                moved, n = _moved_points(cams[str(im.camera_id)], news[str(im.camera_id)], xy)
+                bad += n
+                im.points["x"], im.points["y"] = moved[:, 0], moved[:, 1]
+        return path.name, write_images_binary(images), bad
     text = path.read_text(encoding="utf-8-sig", errors="surrogateescape")
     if not undistort:
-        return text.encode("utf-8", "surrogateescape"), 0
+        return path.name, text.encode("utf-8", "surrogateescape"), 0
     lines = text.splitlines()
     out: list[str] = []
     bad = 0
@@ -447,16 +474,13 @@ def _colmap_images(
         if len(fields) % 3:
             raise FormatError(path, "expected POINTS2D as X Y POINT3D_ID triples", line=i)
         xy = np.array([[float(fields[j]), float(fields[j + 1])] for j in range(0, len(fields), 3)])
-        uv = cams[cid].undistort_pixels(xy - COLMAP_ORIGIN, news[cid])
-        moved = np.asarray(uv) + COLMAP_ORIGIN
-        ok = np.isfinite(moved).all(axis=1)
-        bad += int((~ok).sum())
-        moved[~ok] = xy[~ok]
+        moved, n = _moved_points(cams[cid], news[cid], xy)
+        bad += n
         for k in range(len(moved)):
             fields[3 * k] = repr(float(moved[k, 0]))
             fields[3 * k + 1] = repr(float(moved[k, 1]))
         out.append(" ".join(fields))
-    return ("\n".join(out) + "\n").encode("utf-8", "surrogateescape"), bad
+    return path.name, ("\n".join(out) + "\n").encode("utf-8", "surrogateescape"), bad
 
 
 def _check_camera_files(files: list[tuple[str, bytes]], overwrite: bool) -> None:
@@ -489,6 +513,8 @@ def _inputs(
     index), and notes. A folder given with a project whose names are paths (COLMAP)
     stands for the project's images under it, subfolders included, each output under its
     name; otherwise for its own image files."""
+    from ..formats.colmap import colmap_images_file
+
     items = [paths] if isinstance(paths, str | os.PathLike) else list(paths)
     files: list[str] = []
     rels: list[str] = []
@@ -503,7 +529,7 @@ def _inputs(
                 rels.append(src.output_name(f))
             continue
         listed = src.files(Path(p))
-        listing = src.colmap_dir / "images.txt" if src.colmap_dir else src.path
+        listing = colmap_images_file(src.colmap_dir) if src.colmap_dir else src.path
         here = {n for n, f in listed.items() if f.is_file()}
         if listed and not here:
             raise ValueError(
@@ -706,15 +732,16 @@ def _batch(
     out_cams = {n: new_for(c) if undistort else c for n, c in project.items()}
     cam_files = _camera_files(src, out_cams, camera_format, out)
     notes += list(getattr(src.per_image, "notes", ()))
+    images_name = ""
     colmap_out = src.kind == "colmap" and (camera_format or src.format) in ("colmap", "colmap-bin")
     if colmap_out:
-        data, bad = _colmap_images(
+        images_name, data, bad = _colmap_images(
             src, project, {n: new_for(c) for n, c in project.items()}, undistort
         )
-        cam_files.append((os.path.join(out, "images.txt"), data))
+        cam_files.append((os.path.join(out, images_name), data))
         if bad:
             notes.append(
-                f"{bad} 2-D point(s) of images.txt have no ideal position: kept as they were"
+                f"{bad} 2-D point(s) of {images_name} have no ideal position: kept as they were"
             )
     _check_camera_files(cam_files, overwrite)
     written_cams: list[str] = []
@@ -725,13 +752,17 @@ def _batch(
         _write_camera_files(cam_files, overwrite)
         written_cams.extend(p for p, _ in cam_files)
         if colmap_out:
+            # The model's other files, unchanged (ids and 3-D points are as they were), in
+            # the form of its image list: points3D, and the rigs and frames newer COLMAPs write.
             assert src.colmap_dir is not None
-            points = src.colmap_dir / "points3D.txt"
-            target = os.path.join(out, "points3D.txt")
-            if points.exists() and (overwrite or not os.path.exists(target)):
-                with atomic_write(target, "wb") as fb, open(points, "rb") as fin:
-                    shutil.copyfileobj(fin, fb)
-                written_cams.append(target)
+            ext = os.path.splitext(images_name)[1]
+            for stem in ("points3D", "rigs", "frames"):
+                extra = src.colmap_dir / (stem + ext)
+                target = os.path.join(out, stem + ext)
+                if extra.exists() and (overwrite or not os.path.exists(target)):
+                    with atomic_write(target, "wb") as fb, open(extra, "rb") as fin:
+                        shutil.copyfileobj(fin, fb)
+                    written_cams.append(target)
 
     outcomes: list[ImageOutcome | None] = [early.get(i) for i in range(len(tasks))]
     work = [(i, t) for i, t in enumerate(tasks) if t is not None]
