@@ -21,7 +21,10 @@ from lensdist.formats._io import detect, dumps
 from lensdist.formats.colmap import (
     MODELS,
     camera_from_colmap,
+    colmap_cameras_file,
+    colmap_image_cameras,
     colmap_image_files,
+    colmap_images_file,
     colmap_params,
     read_cameras_text,
     read_colmap_images,
@@ -952,3 +955,26 @@ def test_truncated_or_malformed_images_bin_is_one_line_naming_the_file(tmp_path:
     (d / "images.bin").write_bytes(data[:-7])
     with pytest.raises(FormatError, match=r"image 3 \(id \d, '[a-z]+/000\d\.png'\)"):
         read_images_binary(d / "images.bin")
+
+
+def test_a_folder_with_both_forms_is_read_as_colmap_reads_it(tmp_path: Path) -> None:
+    # COLMAP's Reconstruction::Read takes the binary files where they are: a folder holding
+    # a binary model and a stale text export of another calibration is the binary model.
+    d = tmp_path / "sparse" / "0"
+    rec = pycolmap_binary_model(d)
+    stale = pycolmap.Reconstruction()
+    stale.read_binary(str(d))
+    for cam in stale.cameras.values():
+        cam.params = np.asarray(cam.params) * 1.01
+    stale.write_text(str(d))
+    assert {p.name for p in d.iterdir()} >= {"cameras.txt", "images.txt", "cameras.bin"}
+    oracle = pycolmap.Reconstruction(str(d))
+    assert {i: list(c.params) for i, c in oracle.cameras.items()} == {
+        i: list(c.params) for i, c in rec.cameras.items()
+    }
+    path, fmt = colmap_cameras_file(d)
+    assert (path.name, fmt) == ("cameras.bin", "colmap-bin")
+    assert colmap_images_file(d).name == "images.bin"
+    cams = colmap_image_cameras(d)
+    for _, cid, name in BIN_IMAGES:
+        assert cams[name].fx == pytest.approx(oracle.cameras[cid].focal_length_x, rel=1e-15)

@@ -22,12 +22,14 @@ default; such a folder is a project as a text one is. ``images.bin`` is little-e
 uint32 image id, the pose qvec (w, x, y, z) and tvec as float64, a uint32 camera id, the
 name ending in a NUL byte, a uint64 count of 2-D points and per point x, y as float64 and
 a uint64 point3D id. Image and camera ids are kept as stored (camera 0 included). A model
-folder's files are looked up text first (``cameras.txt``, then ``cameras.bin``; the same
-for ``images``). A truncated or malformed ``images.bin`` is a ``FormatError`` naming the
-file, the byte offset and the image. ``ld.undistort_images`` writes its output model in
-the input's form: ``images.bin`` beside ``cameras.bin`` (``points3D.bin``, ``rigs.bin``
-and ``frames.bin`` copied) for a binary model, the text files for a text one, since COLMAP
-reads a model only when its files are all of one form.
+folder is read in the form COLMAP's ``Reconstruction::Read`` takes: binary where
+``cameras.bin`` and ``images.bin`` are there, else text (a folder holding both forms is
+read as binary, as COLMAP reads it). A truncated or malformed ``images.bin`` is a
+``FormatError`` naming the file, the byte offset and the image. ``ld.undistort_images``
+writes its output model in the input's form: ``images.bin`` beside ``cameras.bin``
+(``points3D.bin``, ``rigs.bin`` and ``frames.bin`` copied) for a binary model, the text
+files for a text one, since COLMAP reads a model only when its files are all of one
+form.
 
 **Sources.** COLMAP's ``src/colmap/sensor/models.h`` (each model's ``params_info``,
 ``ImgFromCam``, ``CamFromImg`` and ``Distortion``; ``models/brown_conrady.h``),
@@ -790,22 +792,36 @@ def read_colmap_images(path: str | Path) -> dict[str, str]:
     return out
 
 
+def _model_form(d: Path) -> str | None:
+    """The form COLMAP reads a model folder in (``Reconstruction::Read``): binary where
+    the binary files are there, else text — lensdist needs only the cameras and images
+    files; a folder with cameras alone answers by its cameras file, binary first."""
+    for ext in ("bin", "txt"):
+        if (d / f"cameras.{ext}").is_file() and (d / f"images.{ext}").is_file():
+            return ext
+    for ext in ("bin", "txt"):
+        if (d / f"cameras.{ext}").is_file():
+            return ext
+    return None
+
+
 def colmap_cameras_file(model_dir: str | Path) -> tuple[Path, str]:
-    """The cameras file of a COLMAP model folder and its format: ``cameras.txt``
-    ("colmap"), else ``cameras.bin`` ("colmap-bin"), as COLMAP's model reader prefers."""
+    """The cameras file of a COLMAP model folder and its format: ``cameras.bin``
+    ("colmap-bin") where the folder holds a binary model, else ``cameras.txt`` ("colmap"),
+    the form COLMAP's own reader takes when a folder holds both."""
     d = Path(model_dir)
-    if (d / "cameras.txt").is_file():
-        return d / "cameras.txt", "colmap"
-    if (d / "cameras.bin").is_file():
-        return d / "cameras.bin", "colmap-bin"
-    raise FormatError(d, "no cameras.txt or cameras.bin in this folder (not a COLMAP model)")
+    form = _model_form(d)
+    if form is None:
+        raise FormatError(d, "no cameras.txt or cameras.bin in this folder (not a COLMAP model)")
+    return d / f"cameras.{form}", "colmap-bin" if form == "bin" else "colmap"
 
 
 def colmap_images_file(model_dir: str | Path) -> Path:
-    """The images file of a COLMAP model folder: ``images.txt``, else ``images.bin`` (the
-    same preference as :func:`colmap_cameras_file`); its ending gives its form."""
+    """The images file of a COLMAP model folder, in the form of its cameras file
+    (:func:`colmap_cameras_file`), else the other; its ending gives its form."""
     d = Path(model_dir)
-    for name in ("images.txt", "images.bin"):
+    form = _model_form(d) or "bin"
+    for name in (f"images.{form}", "images.txt" if form == "bin" else "images.bin"):
         if (d / name).is_file():
             return d / name
     raise FormatError(d, "no images.txt or images.bin in this COLMAP model folder")

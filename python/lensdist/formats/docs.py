@@ -34,8 +34,8 @@ otherwise (one that makes the max error smallest unless `criterion="lsq"`: see
 docs/fitting.md, "Criterion") — with its fidelity in pixels. On the command line:
 `lensdist formats`,
 `lensdist info FILE` (or a COLMAP model folder, `lensdist info sparse/0`: its
-`cameras.txt`, else `cameras.bin`), `lensdist convert IN --to FORMAT`, and `--camera
-FILE[#NAME]`.
+`cameras.bin`, else `cameras.txt`, as COLMAP reads it), `lensdist convert IN --to
+FORMAT`, and `--camera FILE[#NAME]`.
 
 Inside lensdist every camera uses OpenCV's pixel convention (the centre of the top-left
 pixel is (0, 0), x right, y down) and keeps its model in the units its tool uses

@@ -270,7 +270,7 @@ def _match(src: _Source, image: str) -> tuple[str, bool]:
 
 
 def _source(camera_or_project: Any) -> _Source:
-    from ..formats.colmap import colmap_image_cameras, colmap_image_files
+    from ..formats.colmap import colmap_cameras_file, colmap_image_cameras, colmap_image_files
     from ..formats.metashape import metashape_image_cameras
     from ..formats.pix4d import pix4d_image_cameras
 
@@ -288,7 +288,7 @@ def _source(camera_or_project: Any) -> _Source:
     p = Path(spec)
     if p.is_dir():
         # A COLMAP model folder; its cameras file may be text or binary.
-        fmt = "colmap" if (p / "cameras.txt").exists() else "colmap-bin"
+        fmt = colmap_cameras_file(p)[1]
         return _Source(
             "colmap",
             by_image=colmap_image_cameras(p),
@@ -338,9 +338,9 @@ def _project_cameras(src: _Source) -> dict[str, Camera]:
         return {src.camera.name or "camera": src.camera}
     if src.kind == "colmap":
         assert src.colmap_dir is not None
-        d = src.colmap_dir
-        path = d / "cameras.txt" if (d / "cameras.txt").exists() else d / "cameras.bin"
-        return read_all(path)
+        from ..formats.colmap import colmap_cameras_file
+
+        return read_all(*colmap_cameras_file(src.colmap_dir))
     out: dict[str, Camera] = {}
     for cam in src.by_image.values():
         out.setdefault(cam.name or "camera", cam)
