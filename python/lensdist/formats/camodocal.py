@@ -51,7 +51,6 @@ K's skew 0 — to KANNALA_BRANDT from a fisheye/wide model, otherwise to PINHOLE
 
 from __future__ import annotations
 
-import json
 import re
 from collections.abc import Mapping
 from pathlib import Path
@@ -74,8 +73,11 @@ from .opencv import (
     line_of,
     mark,
     no_skew,
+    normalized,
     number,
+    one_camera,
     opencv_vector,
+    yaml_name,
 )
 from .orbslam import kept_entries, load_settings
 
@@ -229,21 +231,11 @@ def _own(cam: Camera) -> tuple[str, dict[str, float]]:
     )
 
 
-_PLAIN = re.compile(r"[A-Za-z_][A-Za-z0-9_./-]*")
-
-
 def _write(cameras: Mapping[str, Camera]) -> str:
-    if len(cameras) != 1:
-        raise ValueError(f"a camodocal file holds one camera; got {len(cameras)}")
-    ((name, cam0),) = cameras.items()
-    cam = cam0
-    if cam.units != "normalized":
-        try:
-            cam = cam.with_units("normalized")
-        except ValueError as e:
-            raise NotRepresentable(str(e)) from None
+    name, cam0 = one_camera(cameras, "a camodocal file")
+    cam = normalized(cam0)
     kind, values = _own(cam)
-    shown = name if _PLAIN.fullmatch(name) else json.dumps(name)
+    shown = yaml_name(name)
     lines = [
         "%YAML:1.0",
         "---",

@@ -65,7 +65,9 @@ from .opencv import (
     integer,
     mark,
     no_skew,
+    normalized,
     numbers,
+    one_camera,
     opencv_vector,
 )
 
@@ -219,16 +221,9 @@ def _vector(cam: Camera, src: Mapping[str, Any], same: bool) -> tuple[str, tuple
 
 
 def _write(cameras: Mapping[str, Camera]) -> str:
-    if len(cameras) != 1:
-        raise ValueError(f"an mrcal .cameramodel holds one camera; got {len(cameras)}")
-    cam0 = next(iter(cameras.values()))
+    _, cam0 = one_camera(cameras, "an mrcal .cameramodel")
     no_skew(cam0, "mrcal")
-    cam = cam0
-    if cam.units != "normalized":
-        try:
-            cam = cam.with_units("normalized")
-        except ValueError as e:
-            raise NotRepresentable(str(e)) from None
+    cam = normalized(cam0)
     src = cam0.source or {}
     if src.get("format") != "mrcal":
         src = {}

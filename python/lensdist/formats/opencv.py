@@ -737,13 +737,33 @@ def _distortion(camera: Camera) -> tuple[tuple[float, ...] | None, bool]:
     return opencv_vector(b), False
 
 
-def _normalized(camera: Camera) -> Camera:
+def normalized(camera: Camera) -> Camera:
+    """``camera`` in focal-normalized units, which the YAML tools' files hold (OpenCV, ROS,
+    ORB-SLAM, camodocal, mrcal); a model that cannot be put there is NotRepresentable."""
     if camera.units == "normalized":
         return camera
     try:
         return camera.with_units("normalized")
     except ValueError as e:
         raise NotRepresentable(str(e)) from None
+
+
+def one_camera(cameras: Mapping[str, Camera], what: str) -> tuple[str, Camera]:
+    """The one (name, camera) a single-camera file holds (``what`` names the file)."""
+    if len(cameras) != 1:
+        raise ValueError(f"{what} holds one camera; got {len(cameras)}")
+    ((name, cam),) = cameras.items()
+    return name, cam
+
+
+#: A name YAML reads back as the same string without quotes.
+_PLAIN_NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_./-]*")
+
+
+def yaml_name(name: str) -> str:
+    """``name`` as a YAML scalar: bare where that reads back as the same string, else
+    JSON-quoted (JSON strings are YAML)."""
+    return name if _PLAIN_NAME.fullmatch(name) else json.dumps(name)
 
 
 #: (name, value) where value is int, str, or ("matrix", rows, cols, data).
@@ -754,7 +774,7 @@ def _entries(cameras: Mapping[str, Camera]) -> list[Entry]:
     out: list[Entry] = []
     items = list(cameras.items())
     for i, (name, cam0) in enumerate(items, start=1):
-        cam = _normalized(cam0)
+        cam = normalized(cam0)
         d, fisheye = _distortion(cam)
         src = cam0.source or {}
         estimated = bool(src.get("size_estimated")) and cam.size == size_from_principal_point(

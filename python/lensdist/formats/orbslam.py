@@ -88,6 +88,7 @@ from .opencv import (
     mark,
     matrix,
     no_skew,
+    normalized,
     number,
     opencv_vector,
     pinhole_k,
@@ -311,15 +312,6 @@ def _read3(text: str, path: Path, size: tuple[int, int] | None = None) -> dict[s
 # --- writing -------------------------------------------------------------------------
 
 
-def _normalized(cam: Camera) -> Camera:
-    if cam.units == "normalized":
-        return cam
-    try:
-        return cam.with_units("normalized")
-    except ValueError as e:
-        raise NotRepresentable(str(e)) from None
-
-
 def _model_lines(cam: Camera, prefix: str, fisheye_ok: bool) -> tuple[str, list[str]]:
     """(ORB-SLAM3 type, the camera's ``prefix`` lines) for a normalized camera."""
     no_skew(cam, "ORB-SLAM")
@@ -400,8 +392,8 @@ def _size_lines(cams: list[Camera]) -> list[str]:
 
 def _split(cameras: Mapping[str, Camera]) -> tuple[list[tuple[str, Camera]], dict[str, Camera]]:
     raw = {n: c for n, c in cameras.items() if n in RAW_CAMERAS}
-    main = [(n, _normalized(c)) for n, c in cameras.items() if n not in RAW_CAMERAS]
-    return main, {n: _normalized(c) for n, c in raw.items()}
+    main = [(n, normalized(c)) for n, c in cameras.items() if n not in RAW_CAMERAS]
+    return main, {n: normalized(c) for n, c in raw.items()}
 
 
 def _write2(cameras: Mapping[str, Camera]) -> str:

@@ -47,7 +47,6 @@ plumb_bob.
 
 from __future__ import annotations
 
-import json
 import re
 import warnings
 from collections.abc import Mapping
@@ -72,10 +71,13 @@ from .opencv import (
     line_of,
     load_yaml,
     mark,
+    normalized,
     numbers,
+    one_camera,
     opencv_vector,
     pinhole_k,
     require,
+    yaml_name,
 )
 
 PLUMB_BOB_LENGTHS = (4, 5)
@@ -216,19 +218,9 @@ def _mat(key: str, rows: int, cols: int, data: list[str]) -> list[str]:
     return [f"{key}:", f"  rows: {rows}", f"  cols: {cols}", "  data: [" + ", ".join(data) + "]"]
 
 
-_PLAIN = re.compile(r"[A-Za-z_][A-Za-z0-9_./-]*")
-
-
 def _write(cameras: Mapping[str, Camera]) -> str:
-    if len(cameras) != 1:
-        raise ValueError(f"ROS camera_info holds one camera; got {len(cameras)}")
-    ((name, cam0),) = cameras.items()
-    cam = cam0
-    if cam.units != "normalized":
-        try:
-            cam = cam.with_units("normalized")
-        except ValueError as e:
-            raise NotRepresentable(str(e)) from None
+    name, cam0 = one_camera(cameras, "ROS camera_info")
+    cam = normalized(cam0)
     src = cam0.source or {}
     same = src.get("format") == "ros" and src.get("as_read") == cam0
     read_dm, n = src.get("distortion_model"), src.get("n_coeffs")
@@ -252,7 +244,7 @@ def _write(cameras: Mapping[str, Camera]) -> str:
     if p is None:
         p = [fmt(v) for v in (cam.fx, cam.skew, cam.cx, 0.0, 0.0, cam.fy, cam.cy, 0.0)]
         p += [fmt(v) for v in (0.0, 0.0, 1.0, 0.0)]
-    shown = name if _PLAIN.fullmatch(name) else json.dumps(name)
+    shown = yaml_name(name)
     lines = [
         f"image_width: {cam.width}",
         f"image_height: {cam.height}",
