@@ -103,3 +103,19 @@ def lensfun_cli_cameras(
 
 
 __all__ = ["add_lensfun_args", "lensfun_cli_cameras", "lensfun_folder", "refuse_lensfun_args"]
+
+
+def selected_cameras(
+    spec: str, cams: dict[str, Camera], name: str | None, a: argparse.Namespace, fmt: str
+) -> dict[str, Camera]:
+    """The cameras ``info`` and ``convert`` work on: a Lensfun file's through
+    :func:`lensfun_cli_cameras` (``--image-size``, ``--focal``, ``DB#LENS``), any other
+    file's as read, or its one ``FILE#NAME`` (the Lensfun flags are then refused)."""
+    if fmt == "lensfun":
+        return lensfun_cli_cameras(spec, cams, name, a)
+    refuse_lensfun_args(a, fmt)
+    if name is None:
+        return cams
+    if name not in cams:
+        raise CliError(f"{spec}: no camera named {name!r}; the file has {list(cams)}")
+    return {name: cams[name]}

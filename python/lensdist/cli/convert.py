@@ -20,9 +20,8 @@ from ..formats._io import CameraConversion, convert, dumps, read_all_as
 from ._common import CliError, add_image_size_arg, say
 from ._lensfun import (
     add_lensfun_args,
-    lensfun_cli_cameras,
     lensfun_folder,
-    refuse_lensfun_args,
+    selected_cameras,
 )
 
 #: The default --max-error: a hundredth of a pixel, below any detector's precision, so a
@@ -150,15 +149,9 @@ def run(a: argparse.Namespace) -> int:
     else:
         source, cams = read_all_as(spec, a.source_format, image_size=a.image_size)
         fmt = source.name
-    if fmt == "lensfun":
-        # --image-size (and DB#LENS --focal) through ld.lensfun_camera, not the nominal image.
-        cams = lensfun_cli_cameras(spec, cams, name, a)
-    else:
-        refuse_lensfun_args(a, fmt)
-        if name is not None:
-            if name not in cams:
-                raise CliError(f"{spec}: no camera named {name!r}; the file has {list(cams)}")
-            cams = {name: cams[name]}
+    # Lensfun: --image-size (and DB#LENS --focal) through ld.lensfun_camera, not the
+    # nominal image.
+    cams = selected_cameras(spec, cams, name, a, fmt)
     if len(cams) > 1 and not target.multi:
         raise CliError(
             f"{spec} holds {len(cams)} cameras and {a.to} holds one: pick one as IN#NAME "

@@ -15,9 +15,8 @@ from ..formats._io import read_all_as
 from ._common import add_image_size_arg
 from ._lensfun import (
     add_lensfun_args,
-    lensfun_cli_cameras,
     lensfun_folder,
-    refuse_lensfun_args,
+    selected_cameras,
 )
 
 
@@ -160,14 +159,9 @@ def run(a: argparse.Namespace) -> int:
             spec, fmt_given = str(cams_path), fmt_given or fmt_colmap
         source, cams = read_all_as(spec, fmt_given, image_size=a.image_size)
         fmt = source.name
-    if fmt == "lensfun":
-        cams = lensfun_cli_cameras(spec, cams, name, a)
-    else:
-        refuse_lensfun_args(a, fmt)
-        if name is not None:
-            if name not in cams:
-                raise ValueError(f"{spec}: no camera named {name!r}; the file has {list(cams)}")
-            cams = {name: cams[name]}
+    # Lensfun: --image-size (and DB#LENS --focal) through ld.lensfun_camera, not the
+    # nominal image.
+    cams = selected_cameras(spec, cams, name, a, fmt)
     described = [describe(c) for c in cams.values()]
     if a.json:
         print(json.dumps({"file": spec, "format": fmt, "cameras": described}, indent=2))
