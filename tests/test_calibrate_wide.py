@@ -212,6 +212,8 @@ def test_a_fit_still_far_above_its_points_misfit_is_flagged(monkeypatch):
     cal = ld.calibrate(obj, imgs, WIDE_SIZE, model="eucm", skew=False)
     assert cal.rms_px > 100
     assert any("far above what the views' points allow" in w for w in cal.warnings), cal.warnings
+    # LM's own tests passed there (a local minimum), but the verdict is not "converged".
+    assert not cal.converged
 
 
 def test_double_sphere_flags_a_second_minimum_that_fits_as_well():

@@ -38,7 +38,7 @@ MAX_FIXED_COUNT = 16
 FOV_OMEGA_START = 0.1
 
 
-def wide_starts(name: str, layout: Mapping[str, int], direction: str) -> list[NDArray[np.float64]]:
+def wide_starts(name: str, layout: Mapping[str, int]) -> list[NDArray[np.float64]]:
     """Further starts for a lens of wide field, tried after the neutral one (``calibrate``
     keeps the start that fits best after a few steps), for the families that reach a
     wide-angle lens from their neutral start only through a local minimum. Measured on 12
@@ -49,19 +49,14 @@ def wide_starts(name: str, layout: Mapping[str, int], direction: str) -> list[ND
     - double_sphere: ξ = −0.3, α = 0.5 (``DOUBLE_SPHERE_WIDE``, ``converge_all``).
 
     (FOV as a correction model needs none: from ω = 0.1 it converges in ~15 steps. Brown
-    with a denominator has its own, ``calibrate._eucm_start``.) ``direction`` is the
-    calibration's: a start may depend on it.
+    with a denominator has its own, ``calibrate._eucm_start``.)
     """
-    out: list[NDArray[np.float64]] = []
-    if name == "unified":
-        t = start(name, layout)
-        t[0] = UNIFIED_XI_WIDE
-        out.append(t)
-    elif name == "double_sphere":
-        t = start(name, layout)
-        t[:2] = DOUBLE_SPHERE_WIDE
-        out.append(t)
-    return out
+    lead = WIDE_STARTS.get(name)
+    if lead is None:
+        return []
+    t = start(name, layout)
+    t[: len(lead)] = lead  # the family's leading parameters
+    return [t]
 
 
 def converge_all(name: str) -> bool:
@@ -86,6 +81,11 @@ UNIFIED_XI_WIDE = 1.0
 #: Zhang's fx is above the true f/(1 + ξ); from here it reached the truth on all 48 scenes
 #: (seeds 0–15, 5–7 views).
 DOUBLE_SPHERE_WIDE = (-0.3, 0.5)
+#: Each family's wide-angle start, as its leading parameters (``wide_starts``).
+WIDE_STARTS: dict[str, tuple[float, ...]] = {
+    "unified": (UNIFIED_XI_WIDE,),
+    "double_sphere": DOUBLE_SPHERE_WIDE,
+}
 
 
 def default_layout(name: str) -> dict[str, int]:

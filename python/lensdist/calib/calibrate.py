@@ -4,10 +4,11 @@ the poses eliminated by their Schur complement (docs/calibration.md)."""
 
 from __future__ import annotations
 
+import functools
 import re
-from collections.abc import Iterable, Mapping
+from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, ParamSpec, TypeVar
 
 import numpy as np
 from numpy.typing import NDArray
@@ -21,6 +22,8 @@ from ._projection import INTRINSICS, Family
 from ._rotation import log_so3
 
 Array = NDArray[np.float64]
+_P = ParamSpec("_P")
+_R = TypeVar("_R")
 
 #: LM iterations (Jacobian evaluations) allowed; a calibration from Zhang's start needs
 #: 5 to 20.
@@ -407,6 +410,19 @@ def _covariance(
     return cov, warnings
 
 
+def _on_one_blas_thread(f: Callable[_P, _R]) -> Callable[_P, _R]:
+    """``f`` with BLAS on one thread: the matrices are small (≤ 10⁴ × 30), and on a busy
+    2-core machine OpenBLAS's threads made one 1404 × 9 SVD take 13 ms instead of 0.9 ms."""
+
+    @functools.wraps(f)
+    def wrapped(*args: _P.args, **kwargs: _P.kwargs) -> _R:
+        with one_blas_thread():
+            return f(*args, **kwargs)
+
+    return wrapped
+
+
+@_on_one_blas_thread
 def calibrate(
     object_points: Any,
     image_points: Any,
@@ -433,37 +449,6 @@ def calibrate(
     ``"correction"`` (default: the family's, ``ld.registry()``) — e.g. the FOV camera of a
     fisheye is ``model="fov", direction="correction"``. See docs/calibration.md.
     """
-    # BLAS on one thread: the matrices are small (≤ 10⁴ × 30), and on a busy 2-core
-    # machine OpenBLAS's threads made one 1404 × 9 SVD take 13 ms instead of 0.9 ms.
-    with one_blas_thread():
-        return _calibrate(
-            object_points,
-            image_points,
-            image_size,
-            model,
-            layout,
-            fix,
-            skew,
-            init,
-            direction=direction,
-            threads=threads,
-        )
-
-
-def _calibrate(
-    object_points: Any,
-    image_points: Any,
-    image_size: tuple[int, int],
-    model: str = "brown",
-    layout: Mapping[str, int] | None = None,
-    fix: Iterable[str] = (),
-    skew: bool = True,
-    init: Camera | None = None,
-    *,
-    direction: str | None = None,
-    threads: int | None = None,
-) -> Calibration:
-    """The body of :func:`calibrate`."""
     size = _inputs.image_size(image_size)
     objs, imgs = _inputs.views(object_points, image_points)
     for v, why in _planarity.Checker().problems(objs, imgs):
@@ -509,7 +494,7 @@ def _calibrate(
     starts = [_lm.State(a0, rs, ts)]
     if init is None:
         held = ~free[len(INTRINSICS) :]
-        for t in _families.wide_starts(fam.name, fam.layout, fam.direction):
+        for t in _families.wide_starts(fam.name, fam.layout):
             t[held] = theta[held]  # a held parameter stays at its start
             try:
                 r2, t2 = _init_poses(k, fam.model(t), objs, imgs)
@@ -524,7 +509,8 @@ def _calibrate(
     res, rivals = _best_start(prob, starts, free, converge_all)
     if not np.isfinite(res.cost):
         raise ValueError(_no_start_message(prob, starts[0], init is not None))
-    bad_rms = max(BAD_FIT_PX, BAD_FIT_FACTOR * _misfit_scale(objs, imgs))
+    scale = _misfit_scale(objs, imgs)
+    bad_rms = max(BAD_FIT_PX, BAD_FIT_FACTOR * scale)
     if init is None and np.sqrt(2 * res.cost / m_points) > bad_rms:
         more = _fallback_starts(objs, imgs, size, fam, free, starts)
         if more:
@@ -534,21 +520,24 @@ def _calibrate(
     if not res.converged:
         warnings.append(f"Levenberg–Marquardt: {res.reason}")
     st = res.state
-    e = res.residuals if res.residuals is not None else prob.evaluate(st)[0]
+    # The covariance from the Jacobian at the solution itself (one more evaluation).
+    e, cache = prob.evaluate(st)
     resid = -e
     sq = np.sum(resid * resid, axis=1)
     objective = float(np.sum(sq))
     per_view = np.sqrt(np.add.reduceat(sq, prob.starts) / np.diff([*prob.starts, m_points]))
     rms = float(np.sqrt(objective / m_points))
+    # Not converged either, whatever LM's own tests said: a fit far above what its points
+    # allow (a local minimum, or a model that cannot fit the lens). (A fit at its model's
+    # fold or pole is a minimum on the domain's edge: converged, and warned of below.)
+    converged = res.converged and rms <= bad_rms
     if rms > bad_rms:
         warnings.append(
             f"the fit's RMS ({rms:.3g} px) is far above what the views' points allow (each "
-            f"is {_misfit_scale(objs, imgs):.3g} px, median RMS, from the smooth image of "
+            f"is {scale:.3g} px, median RMS, from the smooth image of "
             "its neighbours): LM stopped in a local minimum, or the model cannot fit the "
             "lens; give init= or try another model"
         )
-    # The covariance from the Jacobian at the solution itself (one more evaluation).
-    _, cache = prob.evaluate(st)
     if cache is not None and fam.direction == "distortion":
         assert isinstance(cache, tuple)
         edge = _domain.at_edge(cache[0], cache[2])
@@ -586,7 +575,7 @@ def _calibrate(
         warnings=tuple(warnings),
         outlier_views=outliers,
         iterations=res.iterations,
-        converged=res.converged,
+        converged=converged,
         param_names=names,
         covariance=cov,
         std={n: float(np.sqrt(cov[i, i])) for i, n in enumerate(names)},
@@ -619,10 +608,11 @@ def _eucm_start(
     assert cam.model is not None
     rs = np.array([p.R for p in pre.poses])
     ts = np.array([p.t for p in pre.poses])
-    r_max = max(
-        float(np.hypot(*((o @ r.T + t)[:, :2] / (o @ r.T + t)[:, 2:]).T).max())
-        for o, r, t in zip(objs, rs, ts, strict=True)
-    )
+    # The ideal normalized points under the EUCM's poses: the radii to fit over, and where
+    # the fitted terms may have no pole or fold.
+    xc = [o @ r.T + t for o, r, t in zip(objs, rs, ts, strict=True)]
+    x = np.concatenate([c[:, :2] / c[:, 2:] for c in xc])
+    r_max = float(np.hypot(x[:, 0], x[:, 1]).max())
     s = np.linspace(0.0, r_max, RADIAL_SAMPLES)[1:] ** 2
     g = cam.model.distort(np.column_stack([np.sqrt(s), np.zeros_like(s)]))[:, 0] / np.sqrt(s)
     nk, nd = fam.layout["k"], fam.layout["d"]
@@ -633,12 +623,6 @@ def _eucm_start(
     t[: nk + nd] = sol
     t[held_t] = theta[held_t]
     m = fam.model(t)
-    x = np.concatenate(
-        [
-            (o @ r.T + tt)[:, :2] / (o @ r.T + tt)[:, 2:]
-            for o, r, tt in zip(objs, rs, ts, strict=True)
-        ]
-    )
     if _domain.violation(m, x):
         return None
     a5 = np.array([cam.fx, cam.fy, cam.skew, cam.cx, cam.cy])
