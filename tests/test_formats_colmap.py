@@ -978,3 +978,34 @@ def test_a_folder_with_both_forms_is_read_as_colmap_reads_it(tmp_path: Path) -> 
     cams = colmap_image_cameras(d)
     for _, cid, name in BIN_IMAGES:
         assert cams[name].fx == pytest.approx(oracle.cameras[cid].focal_length_x, rel=1e-15)
+
+
+#: Two least-squares fits of the same points, made apart (see the test below).
+SAME_FIT_REL = 1e-12
+
+
+def test_convert_fits_each_candidate_by_least_squares_once(monkeypatch):
+    # ld.convert's minimax conversion and its least-squares baseline share the fits.
+    from lensdist.formats import _represent
+    from lensdist.formats.photomodeler import read_report
+
+    report = DATA.parent / "photomodeler" / "glimpse_tests_CalibrationReport.txt"
+    src = read_report(report, image_size=(4288, 2848))["NIKON D300 [28.00]"]
+    calls = []
+    real = _represent._Fit._least_squares
+
+    def counted(*args, **kwargs):
+        calls.append(args[1:])
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(_represent._Fit, "_least_squares", staticmethod(counted))
+    conv = ld.convert(src, "colmap")
+    assert not conv.exact and conv.lsq is not None
+    assert calls and len(calls) == len(set(map(repr, calls)))
+    lsq = ld.convert(src, "colmap", criterion="lsq")
+    # The same fit made again apart: equal but for BLAS's summation order, which moves
+    # with its thread count between the suite's tests (5e-16 relative measured).
+    for field in ("mean_px", "rms_px", "p99_px", "max_px"):
+        got, want = getattr(conv.lsq, field), getattr(lsq.fidelity, field)
+        assert got == pytest.approx(want, rel=SAME_FIT_REL), field
+    assert conv.lsq.worst == lsq.fidelity.worst

@@ -673,3 +673,45 @@ def test_a_converted_camera_written_and_read_back_maps_alike(tmp_path):
     ideal = np.asarray(cam.undistort_pixels(q))
     got = np.asarray(back.undistort_pixels(to_back(q)))
     assert np.abs(got - to_back(ideal)).max() / k < WRITTEN_BACK_TOL_PX
+
+
+def test_search_database_is_parsed_once_per_state_of_its_files(tmp_path):
+    from lensdist.formats import lensfun_search
+
+    db = tmp_path / "db.xml"
+    db.write_bytes(PENTAX_V2.read_bytes())
+    first = lensfun_search.load(db)
+    assert first.lenses
+    assert lensfun_search.load(db) is first  # a batch of photos parses it once
+    db.write_bytes(PENTAX_V2.read_bytes() + b"\n")  # a changed file is read again
+    again = lensfun_search.load(db)
+    assert again is not first
+    assert again.lenses == first.lenses
+
+
+#: Two least-squares fits of the same points, made apart (5e-16 relative measured).
+SAME_FIT_REL = 1e-12
+
+
+def test_convert_fits_least_squares_once_for_minimax_and_its_baseline(monkeypatch):
+    # ld.convert represents by minimax, then by least squares to report beside it: both
+    # start from one least-squares fit (the second represent reuses it).
+    calls = []
+    real = lf._fit_into_now
+
+    def counted(*args, **kwargs):
+        calls.append(args[2])
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(lf, "_fit_into_now", counted)
+    src = _d300()
+    conv = ld.convert(src, "lensfun")
+    assert conv.lsq is not None
+    assert calls.count("radial") == 1
+    lsq = ld.convert(src, "lensfun", criterion="lsq")
+    # The baseline is the least-squares conversion's: equal but for BLAS's summation
+    # order, which moves with its thread count between the suite's tests.
+    for field in ("mean_px", "rms_px", "p99_px", "max_px"):
+        got, want = getattr(conv.lsq, field), getattr(lsq.fidelity, field)
+        assert got == pytest.approx(want, rel=SAME_FIT_REL), field
+    assert conv.lsq.worst == lsq.fidelity.worst

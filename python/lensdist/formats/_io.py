@@ -17,7 +17,7 @@ from ..camera import Camera, Fidelity, fidelity
 from ..fit import check_criterion
 from . import get, table
 from ._base import Format, FormatError, NotRepresentable
-from ._represent import FITTED, fit_criterion
+from ._represent import FITTED, fit_criterion, shared_fits
 
 #: How much of a file detection looks at.
 SNIFF_BYTES = 65_536
@@ -277,20 +277,21 @@ def convert(
     crit = check_criterion(criterion, "convert")
     if f.write is None or f.represent is None:
         raise ValueError(f"format {f.name!r} cannot be written")
-    with fit_criterion(crit):
-        target = f.represent(camera)
-    exact = not (target.source or {}).get(FITTED, False)
-    fid = fidelity(camera, target, max_points)
-    lsq = None
-    if not exact and crit == "minimax":
-        with fit_criterion("lsq"):
-            base = f.represent(camera)
-        lsq = fidelity(camera, base, max_points)
-        if lsq.max_px < fid.max_px:
-            # The refinement ran on a coarser grid than this one, linearized a nonlinear
-            # model, or fitted what a format re-derives (Lensfun's sensor): by what is
-            # judged it is never returned worse than the least-squares fit.
-            target, fid = base, lsq
+    with shared_fits():  # the least-squares baseline below reuses the minimax fit's start
+        with fit_criterion(crit):
+            target = f.represent(camera)
+        exact = not (target.source or {}).get(FITTED, False)
+        fid = fidelity(camera, target, max_points)
+        lsq = None
+        if not exact and crit == "minimax":
+            with fit_criterion("lsq"):
+                base = f.represent(camera)
+            lsq = fidelity(camera, base, max_points)
+            if lsq.max_px < fid.max_px:
+                # The refinement ran on a coarser grid than this one, linearized a nonlinear
+                # model, or fitted what a format re-derives (Lensfun's sensor): by what is
+                # judged it is never returned worse than the least-squares fit.
+                target, fid = base, lsq
     return CameraConversion(target, exact, fid, f.name, crit, lsq)
 
 

@@ -50,6 +50,40 @@ ROUND_OFF_PX = 1e-9
 _CRITERION: ContextVar[str] = ContextVar("lensdist_fit_criterion", default="minimax")
 
 
+#: The least-squares fits made in a :func:`shared_fits` context, by their source camera
+#: (held, so that its id stays its own) and arguments; None outside one.
+_FITS: ContextVar[dict[tuple[Any, ...], tuple[Camera, _Fit]] | None] = ContextVar(
+    "lensdist_shared_fits", default=None
+)
+
+
+@contextmanager
+def shared_fits() -> Iterator[None]:
+    """A context in which each least-squares fit of a camera is made once: ``ld.convert``
+    represents a camera by minimax and then by least squares, and both start from the
+    same least-squares fit."""
+    token = _FITS.set({})
+    try:
+        yield
+    finally:
+        _FITS.reset(token)
+
+
+def shared_fit(camera: Camera, key: tuple[Any, ...], make: Callable[[], _Fit]) -> _Fit:
+    """``make()``, the least-squares fit of ``camera`` that ``key`` names, made once in a
+    :func:`shared_fits` context (every time outside one)."""
+    fits = _FITS.get()
+    if fits is None:
+        return make()
+    k = (id(camera), *key)
+    hit = fits.get(k)
+    if hit is not None and hit[0] is camera:
+        return hit[1]
+    fit = make()
+    fits[k] = (camera, fit)
+    return fit
+
+
 @contextmanager
 def fit_criterion(criterion: str) -> Iterator[None]:
     """A context in which the formats' fitted representations use ``criterion``
@@ -153,6 +187,26 @@ class _Fit:
 
     @staticmethod
     def least_squares(
+        camera: Camera,
+        family: str,
+        direction: str,
+        units: str,
+        layout: Mapping[str, int],
+        unit_px: float | None,
+        max_points: int,
+        new_skew: float | None,
+    ) -> _Fit:
+        key = ("fit", family, direction, units, tuple(sorted(layout.items())), unit_px)
+        return shared_fit(
+            camera,
+            (*key, max_points, new_skew),
+            lambda: _Fit._least_squares(
+                camera, family, direction, units, layout, unit_px, max_points, new_skew
+            ),
+        )
+
+    @staticmethod
+    def _least_squares(
         camera: Camera,
         family: str,
         direction: str,

@@ -175,7 +175,7 @@ import numpy as np
 from ..camera import Camera
 from ..zoo import model as build_model
 from ._base import Format, FormatError, NotRepresentable
-from ._represent import _CRITERION, FIT_POINTS, _Fit, _lsq, _start
+from ._represent import _CRITERION, FIT_POINTS, _Fit, _lsq, _start, shared_fit
 
 #: The 35 mm frame's diagonal (Lensfun's `hypot (36.0, 24.0)`): what crop factors divide.
 DIAGONAL_35MM = math.hypot(36.0, 24.0)
@@ -902,7 +902,13 @@ def _fit_into(camera: Camera, target: Camera, family: str, layout: Mapping[str, 
     """The least-squares fit of a distortion model of ``family`` at ``layout``, in
     ``target``'s K and units, to ``camera`` over its frame (``_represent.fit_camera``'s
     fit, for a target whose K is not the source's): each grid pixel's distorted position
-    and the exact ideal position of its ray as an ideal pixel of ``target``."""
+    and the exact ideal position of its ray as an ideal pixel of ``target`` (made once in
+    ``ld.convert``: ``target`` is ``_target(camera)``)."""
+    key = ("lensfun", family, tuple(sorted(layout.items())))
+    return shared_fit(camera, key, lambda: _fit_into_now(camera, target, family, layout))
+
+
+def _fit_into_now(camera: Camera, target: Camera, family: str, layout: Mapping[str, int]) -> _Fit:
     p = camera.frame_grid(FIT_POINTS).reshape(-1, 2)
     ideal_px = np.asarray(camera.undistort_pixels(p, target))
     ok = np.isfinite(ideal_px).all(axis=1)

@@ -28,7 +28,6 @@ from __future__ import annotations
 import math
 import re
 import string
-import struct
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -36,6 +35,7 @@ from typing import Any
 from xml.etree import ElementTree as ET
 
 from ._base import FormatError
+from .lensfun import _crop_score, _db_files, _f32, _norm, _stamp
 
 _PUNCT = set(string.punctuation)
 _SPACE = set(" \t\n\r\x0b\x0c")
@@ -52,13 +52,6 @@ NAME_REGEXES = (
 _COMPILED = [(re.compile(rx, re.IGNORECASE), groups) for rx, groups in NAME_REGEXES]
 #: Names in which GuessParameters does not look for focal lengths (strstr, case kept).
 NOT_A_LENS = ("adapter", "reducer", "booster", "extender", "converter")
-#: (the camera's crop factor over the lens's at least, score), first match wins.
-CROP_SCORES = ((1.41, 2), (1.31, 4), (1.21, 6), (1.11, 8), (1.01, 10), (1.0, 5), (0.96, 3))
-
-
-def _f32(x: float) -> float:
-    """``x`` as the C float Lensfun keeps it in."""
-    return float(struct.unpack("f", struct.pack("f", x))[0])
 
 
 def _insert_sorted(items: list[Any], item: Any, cmp: Callable[[Any, Any], int]) -> None:
@@ -272,14 +265,30 @@ def _names(el: ET.Element, tag: str) -> tuple[str, ...]:
     return tuple(base[-1:] + [o for o in other if o])
 
 
+#: How many databases (file sets) stay loaded for the search.
+LOAD_CACHE_SIZE = 4
+_LOADED: dict[tuple[Any, ...], SearchDb] = {}
+
+
 def load(db: str | Path) -> SearchDb:
     """The lenses and mounts of a Lensfun database file or folder, in Lensfun's order
     (:func:`_lens_order`; files read sorted by name, a later duplicate replacing an earlier
     one). Lenses Lensfun drops (no mount, crop factor ≤ 0) are left out, as
-    `lfLens::Check` leaves them out."""
-    from defusedxml.ElementTree import fromstring
+    `lfLens::Check` leaves them out. Parsed once per state of its files, as
+    ``lensfun``'s own lookups parse it (the key costs one scandir)."""
+    key = _stamp(Path(db))
+    hit = _LOADED.get(key) if key else None
+    if hit is None:
+        hit = _load_files(db)
+        if key:
+            if len(_LOADED) >= LOAD_CACHE_SIZE:
+                _LOADED.pop(next(iter(_LOADED)))
+            _LOADED[key] = hit
+    return hit
 
-    from .lensfun import _db_files
+
+def _load_files(db: str | Path) -> SearchDb:
+    from defusedxml.ElementTree import fromstring
 
     lenses: list[SearchLens] = []
     compat: dict[str, tuple[str, ...]] = {}
@@ -339,10 +348,6 @@ def load(db: str | Path) -> SearchDb:
     return SearchDb(tuple(lenses), compat)
 
 
-def _norm(s: str) -> str:
-    return " ".join(s.casefold().split())
-
-
 def _compare_num(a: float, b: float) -> int:
     if not a or not b:
         return 0
@@ -372,13 +377,9 @@ def find_lenses(
     crop = _f32(crop_factor)
     out: list[tuple[int, SearchLens]] = []
     for lens in db.lenses:
-        score = 0
         if crop > 0.01 and crop < lens.crop * 0.96:
             continue
-        for ratio, s in CROP_SCORES:
-            if crop >= lens.crop * ratio:
-                score += s
-                break
+        score = _crop_score(crop, lens.crop)
         ok = True
         for a, b in (
             (min_f, lens.min_focal),
