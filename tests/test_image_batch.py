@@ -419,6 +419,25 @@ def test_colmap_names_that_leave_the_folder_are_refused(tmp_path):
         ld.undistort_images(images, d, tmp_path / "out")
 
 
+def test_colmap_outputs_through_a_linked_subfolder_are_refused(tmp_path):
+    # out/left a link to the input folder images/right: right/0001.png would be written
+    # over by left/0001.png's output. Refused before anything is written.
+    d, images = rig_model(tmp_path)
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "left").symlink_to(images / "right", target_is_directory=True)
+    before = (images / "right" / "0001.png").read_bytes()
+    with pytest.raises(ValueError, match="leads out of the output folder"):
+        ld.undistort_images(images, d, out, overwrite=True)
+    assert (images / "right" / "0001.png").read_bytes() == before
+    assert sorted(os.listdir(out)) == ["left"]
+    # A linked output file likewise.
+    (out / "left").unlink()
+    (out / "0002.png").symlink_to(images / "left" / "0001.png")
+    with pytest.raises(ValueError, match="leads out of the output folder"):
+        ld.undistort_images(images, d, out, overwrite=True)
+
+
 def test_no_camera_file_when_no_image_succeeded(tmp_path):
     bad = tmp_path / "in"
     bad.mkdir()

@@ -9,11 +9,11 @@ from pathlib import Path
 
 from ..camera import Camera
 from ..formats import FormatError
+from ..formats._io import read_all_as
 from ..formats.lensfun import SEMANTICS
 from ..image.lensfun_photos import (
     CLI_NAMES,
     DEFAULT_SEMANTICS,
-    cli_message,
     lensfun_lens_camera,
     lensfun_resized,
 )
@@ -99,10 +99,7 @@ def lensfun_cli_cameras(
             return cams  # as read: each entry on its nominal image
         return {n: lensfun_resized(db, c, size, a.crop, semantics) for n, c in cams.items()}
     except (FormatError, ValueError) as e:
-        raise CliError(cli_message(e)) from None
-
-
-__all__ = ["add_lensfun_args", "lensfun_cli_cameras", "lensfun_folder", "refuse_lensfun_args"]
+        raise CliError(str(e)) from None  # main names the flags (cli_words)
 
 
 def selected_cameras(
@@ -119,3 +116,39 @@ def selected_cameras(
     if name not in cams:
         raise CliError(f"{spec}: no camera named {name!r}; the file has {list(cams)}")
     return {name: cams[name]}
+
+
+def read_cli_cameras(
+    given: str, format: str | None, a: argparse.Namespace
+) -> tuple[str, str, dict[str, Camera]]:
+    """The file, format and cameras ``info`` and ``convert`` work on, for ``FILE[#NAME]``
+    ``given`` (``format``: the one the command line names, if any): a Lensfun database
+    folder's ``DB#LENS``, a COLMAP model folder's cameras file (``sparse/0``, as
+    undistort-images takes it), else the file as read; then :func:`selected_cameras`."""
+    spec, name = given, None
+    if "#" in spec and not Path(spec).exists():
+        spec, name = spec.rsplit("#", 1)
+    cams: dict[str, Camera]
+    if format in (None, "lensfun") and lensfun_folder(spec):
+        fmt, cams = "lensfun", {}  # a Lensfun database folder: DB#LENS
+    else:
+        if Path(spec).is_dir():
+            from ..formats.colmap import colmap_cameras_file
+
+            cams_path, fmt_colmap = colmap_cameras_file(spec)
+            spec, format = str(cams_path), format or fmt_colmap
+        source, cams = read_all_as(spec, format, image_size=a.image_size)
+        fmt = source.name
+    # Lensfun: --image-size (and DB#LENS --focal) through ld.lensfun_camera, not the
+    # nominal image.
+    return spec, fmt, selected_cameras(spec, cams, name, a, fmt)
+
+
+__all__ = [
+    "add_lensfun_args",
+    "lensfun_cli_cameras",
+    "lensfun_folder",
+    "read_cli_cameras",
+    "refuse_lensfun_args",
+    "selected_cameras",
+]

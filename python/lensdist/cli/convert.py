@@ -9,20 +9,15 @@ import json
 import math
 import sys
 from dataclasses import replace
-from pathlib import Path
 from typing import Any
 
 from .._atomic import atomic_write, check_output
 from ..camera import Camera
 from ..fit import CRITERIA
 from ..formats import get, table
-from ..formats._io import CameraConversion, convert, dumps, read_all_as
+from ..formats._io import CameraConversion, convert, dumps
 from ._common import CliError, add_image_size_arg, say
-from ._lensfun import (
-    add_lensfun_args,
-    lensfun_folder,
-    selected_cameras,
-)
+from ._lensfun import add_lensfun_args, read_cli_cameras
 
 #: The default --max-error: a hundredth of a pixel, below any detector's precision, so a
 #: conversion that passes it changes no measurement.
@@ -140,18 +135,7 @@ def run(a: argparse.Namespace) -> int:
         check_output(a.output)
     elif target.binary:
         raise CliError(f"--to {a.to} is a binary format: give -o FILE")
-    spec, name = a.input, None
-    if "#" in spec and not Path(spec).exists():
-        spec, name = spec.rsplit("#", 1)
-    cams: dict[str, Camera]
-    if a.source_format in (None, "lensfun") and lensfun_folder(spec):
-        fmt, cams = "lensfun", {}  # a Lensfun database folder: DB#LENS
-    else:
-        source, cams = read_all_as(spec, a.source_format, image_size=a.image_size)
-        fmt = source.name
-    # Lensfun: --image-size (and DB#LENS --focal) through ld.lensfun_camera, not the
-    # nominal image.
-    cams = selected_cameras(spec, cams, name, a, fmt)
+    spec, fmt, cams = read_cli_cameras(a.input, a.source_format, a)
     if len(cams) > 1 and not target.multi:
         raise CliError(
             f"{spec} holds {len(cams)} cameras and {a.to} holds one: pick one as IN#NAME "

@@ -5,19 +5,13 @@ from __future__ import annotations
 import argparse
 import json
 import math
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from ..camera import Camera
-from ..formats._io import read_all_as
 from ._common import add_image_size_arg
-from ._lensfun import (
-    add_lensfun_args,
-    lensfun_folder,
-    selected_cameras,
-)
+from ._lensfun import add_lensfun_args, read_cli_cameras
 
 
 def add_parser(sub: Any) -> None:
@@ -142,26 +136,7 @@ def _text(fmt: str, d: dict[str, Any]) -> list[str]:
 
 
 def run(a: argparse.Namespace) -> int:
-    spec = a.file
-    name = None
-    if "#" in spec and not Path(spec).exists():
-        spec, name = spec.rsplit("#", 1)
-    fmt_given = a.format
-    cams: dict[str, Camera]
-    if fmt_given in (None, "lensfun") and lensfun_folder(spec):
-        fmt, cams = "lensfun", {}  # a Lensfun database folder: DB#LENS
-    else:
-        if Path(spec).is_dir():
-            # A COLMAP model folder (sparse/0), as undistort-images takes it: its cameras file.
-            from ..formats.colmap import colmap_cameras_file
-
-            cams_path, fmt_colmap = colmap_cameras_file(spec)
-            spec, fmt_given = str(cams_path), fmt_given or fmt_colmap
-        source, cams = read_all_as(spec, fmt_given, image_size=a.image_size)
-        fmt = source.name
-    # Lensfun: --image-size (and DB#LENS --focal) through ld.lensfun_camera, not the
-    # nominal image.
-    cams = selected_cameras(spec, cams, name, a, fmt)
+    spec, fmt, cams = read_cli_cameras(a.file, a.format, a)
     described = [describe(c) for c in cams.values()]
     if a.json:
         print(json.dumps({"file": spec, "format": fmt, "cameras": described}, indent=2))

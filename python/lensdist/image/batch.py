@@ -667,8 +667,13 @@ def _batch(
     # is written.
     outputs = [os.path.join(out, rel) for rel in rels]
     seen: dict[str, str] = {}
+    real_out = os.path.realpath(out)
     for f, o in zip(files, outputs, strict=True):
-        key = os.path.normcase(os.path.abspath(o))
+        # Where the file lands: a linked subfolder (out/left -> elsewhere) or a linked
+        # output would write outside the output folder, maybe over another input.
+        key = os.path.normcase(os.path.realpath(o))
+        if os.path.commonpath([os.path.normcase(real_out), key]) != os.path.normcase(real_out):
+            raise ValueError(f"{o} leads out of the output folder {out} (a link): remove the link")
         if key in seen:
             raise ValueError(f"{f} and {seen[key]} would both be written as {o}")
         seen[key] = f

@@ -158,7 +158,6 @@ def _read_pillow(path: str | os.PathLike[str], fmt: str) -> tuple[NDArray[Any], 
     try:
         with Image.open(path) as im:
             info = dict(im.info)
-            cmyk = False
             wide = fmt == "png" and _png_wide_colour(path)
             if wide:
                 arr = _read_png16_cv2(path)

@@ -363,17 +363,6 @@ class LensfunPhotos:
 
 # --- a database's lens at a focal length and image size (lensdist info, convert) --------
 
-#: The Python keywords lensfun_find_lens's errors suggest, as the command line's flags.
-CLI_HINTS = {"give crop_factor=": "give --crop", "give maker=": "give --maker"}
-
-
-def cli_message(e: BaseException) -> str:
-    """An error of the Lensfun lookups with its Python keywords as command-line flags."""
-    text = str(e)
-    for py, flag in CLI_HINTS.items():
-        text = text.replace(py, flag)
-    return text
-
 
 def lensfun_lens_camera(
     db: str | Path,
