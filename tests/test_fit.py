@@ -437,3 +437,22 @@ def test_convert_model_criterion():
     assert mm.fit.max_error / frame.pixel == pytest.approx(mm.max_px, rel=1e-12)
     with pytest.raises(ValueError, match='convert_model: criterion must be "lsq" or "minimax"'):
         ld.convert_model(left, "brown", frame, order=2, criterion="Minimax")
+
+
+def test_convert_model_minimax_keeps_least_squares_where_the_refinement_is_worse(monkeypatch):
+    # The refinement runs on a 20,000-point subgrid and the result is measured on the full
+    # grid: a refined model worse there than least squares is not returned.
+    import importlib
+
+    convert_module = importlib.import_module("lensdist.convert")  # ld.convert is a function
+
+    f, cx, cy = 535.9157, 342.2832, 235.5708
+    left = ld.Brown.from_opencv([-0.266373, -0.038589, 0.001783, -0.000281, 0.238392])
+    frame = ld.Frame(640 / f, 480 / f, center=(cx / f, cy / f), pixel_size=1 / f)
+    lsq = ld.convert_model(left, "brown", frame, order=2)
+    worse = ld.Brown(k=[0.0, 0.0])
+    monkeypatch.setattr(convert_module, "refine_max", lambda *a, **kw: worse)
+    mm = ld.convert_model(left, "brown", frame, order=2, criterion="minimax")
+    assert mm.model is lsq.model or mm.model.params.tolist() == lsq.model.params.tolist()
+    assert mm.max_px == pytest.approx(lsq.max_px, rel=1e-12)
+    assert mm.max_px <= mm.lsq_max_px

@@ -67,8 +67,9 @@ def convert_model(
     ``criterion="lsq"`` (the default: D̄, what the self-consistency studies compare)
     keeps ``ld.fit``'s least-squares fit; ``"minimax"`` refines it to the smallest D∞
     (its parameters only: a fitted centre stays where least squares put it) and reports
-    the least-squares D̄ and D∞ beside it. ``ld.convert``, whose result is judged by its
-    max error, fits by "minimax" by default.
+    the least-squares D̄ and D∞ beside it (the least-squares fit is kept where the
+    refinement, run on a subgrid, does not lower D∞ on the full grid). ``ld.convert``,
+    whose result is judged by its max error, fits by "minimax" by default.
     """
     crit = check_criterion(criterion, "convert_model")
     if not isinstance(model, Model):
@@ -94,7 +95,11 @@ def convert_model(
             q_fit = model.undistort(p_fit)
             s_fit, d_fit = (q_fit, p_fit) if d == "distortion" else (p_fit, q_fit)
             refined = refine_max(res.model, s_fit, d_fit, floor=ROUND_OFF_PX * frame.pixel)
-            res = _fit_result(refined, src, dst)
+            got = _fit_result(refined, src, dst)
+            # Refined on a subgrid, measured on the full one: where it is not better there
+            # (or maps a point to NaN), the least-squares fit is kept, as ``ld.convert`` does.
+            if got.max_error < res.max_error:
+                res = got
     e = res.residuals / frame.pixel
     return Conversion(
         model=res.model,
