@@ -980,8 +980,11 @@ def test_a_folder_with_both_forms_is_read_as_colmap_reads_it(tmp_path: Path) -> 
         assert cams[name].fx == pytest.approx(oracle.cameras[cid].focal_length_x, rel=1e-15)
 
 
-#: Two least-squares fits of the same points, made apart (see the test below).
-SAME_FIT_REL = 1e-12
+#: Two least-squares fits of the same points, made apart: they agree but for the
+#: solver's round-off in an ill-conditioned fit, which moves with BLAS's thread count
+#: between the suite's tests (measured: 5e-16 relative in the mean, 2e-8 in the p99 of a
+#: fresh-clone CI run).
+SAME_FIT_REL = 1e-6
 
 
 def test_convert_fits_each_candidate_by_least_squares_once(monkeypatch):
@@ -1003,8 +1006,7 @@ def test_convert_fits_each_candidate_by_least_squares_once(monkeypatch):
     assert not conv.exact and conv.lsq is not None
     assert calls and len(calls) == len(set(map(repr, calls)))
     lsq = ld.convert(src, "colmap", criterion="lsq")
-    # The same fit made again apart: equal but for BLAS's summation order, which moves
-    # with its thread count between the suite's tests (5e-16 relative measured).
+    # The same fit made again apart: equal to SAME_FIT_REL.
     for field in ("mean_px", "rms_px", "p99_px", "max_px"):
         got, want = getattr(conv.lsq, field), getattr(lsq.fidelity, field)
         assert got == pytest.approx(want, rel=SAME_FIT_REL), field

@@ -689,8 +689,11 @@ def test_search_database_is_parsed_once_per_state_of_its_files(tmp_path):
     assert again.lenses == first.lenses
 
 
-#: Two least-squares fits of the same points, made apart (5e-16 relative measured).
-SAME_FIT_REL = 1e-12
+#: Two least-squares fits of the same points, made apart: they agree but for the
+#: solver's round-off in an ill-conditioned fit, which moves with BLAS's thread count
+#: between the suite's tests (measured: 5e-16 relative in the mean, 2e-8 in the p99 of a
+#: fresh-clone CI run).
+SAME_FIT_REL = 1e-6
 
 
 def test_convert_fits_least_squares_once_for_minimax_and_its_baseline(monkeypatch):
@@ -709,8 +712,7 @@ def test_convert_fits_least_squares_once_for_minimax_and_its_baseline(monkeypatc
     assert conv.lsq is not None
     assert calls.count("radial") == 1
     lsq = ld.convert(src, "lensfun", criterion="lsq")
-    # The baseline is the least-squares conversion's: equal but for BLAS's summation
-    # order, which moves with its thread count between the suite's tests.
+    # The baseline is the least-squares conversion's, to SAME_FIT_REL.
     for field in ("mean_px", "rms_px", "p99_px", "max_px"):
         got, want = getattr(conv.lsq, field), getattr(lsq.fidelity, field)
         assert got == pytest.approx(want, rel=SAME_FIT_REL), field
