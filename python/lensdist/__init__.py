@@ -59,7 +59,11 @@ def models() -> list[str]:
 def simd() -> str:
     """The vector instruction set the batch inverse runs on: ``"avx512"`` (16 points per
     block), ``"avx2"`` or ``"baseline"`` (8). The widest the CPU has, capped by the
-    environment variable ``LENSDIST_SIMD`` (read once: at the first inverse or call of this)."""
+    environment variable ``LENSDIST_SIMD`` (read once: at the first inverse or call of this):
+    ``scalar`` (or ``baseline``, ``sse2``), ``avx2`` or ``avx512``; a cap above the CPU's
+    level gives the CPU's. An unknown value caps nothing and is reported once on stderr
+    (``lensdist: warning: LENSDIST_SIMD=...``), never ignored silently; see
+    docs/inversion.md, "Choosing the SIMD path"."""
     return _core.simd()
 
 

@@ -580,18 +580,50 @@ pub enum Simd {
     Avx512,
 }
 
+/// The names `LENSDIST_SIMD` accepts, with the level each caps the kernels at. `scalar`
+/// is the name for the path without AVX (the x86-64 baseline, whose SSE2 the
+/// compiler still uses; the same kernel as on any other architecture).
+pub const SIMD_NAMES: [(&str, Simd); 5] = [
+    ("scalar", Simd::Baseline),
+    ("baseline", Simd::Baseline),
+    ("sse2", Simd::Baseline),
+    ("avx2", Simd::Avx2),
+    ("avx512", Simd::Avx512),
+];
+
+/// The cap a value of `LENSDIST_SIMD` asks for: `Ok(None)` when unset or empty,
+/// `Err(message)` for a name it does not know.
+pub fn simd_cap(value: Option<&str>) -> Result<Option<Simd>, String> {
+    match value {
+        None | Some("") => Ok(None),
+        Some(v) => SIMD_NAMES
+            .iter()
+            .find(|(name, _)| *name == v)
+            .map(|&(_, level)| Some(level))
+            .ok_or_else(|| {
+                let names: Vec<&str> = SIMD_NAMES.iter().map(|(n, _)| *n).collect();
+                format!(
+                    "LENSDIST_SIMD={v:?} is not one of {}; using the widest instruction set this CPU has",
+                    names.join(", ")
+                )
+            }),
+    }
+}
+
 /// The instruction set the block kernels use: the widest the CPU has, capped by the
-/// environment variable `LENSDIST_SIMD` (`baseline`, `avx2` or `avx512`; read once) so that
-/// benchmarks can measure what a machine with a narrower vector unit would get.
+/// environment variable `LENSDIST_SIMD` (see [`SIMD_NAMES`]; read once) so that the tests
+/// and benchmarks can run every narrower path a machine has. A cap above the CPU's level
+/// gives the CPU's level; a name it does not know is reported once on stderr (a typo must
+/// not silently run the path it was meant to avoid) and caps nothing.
 pub fn simd() -> Simd {
     static LEVEL: OnceLock<Simd> = OnceLock::new();
     *LEVEL.get_or_init(|| {
-        let cap = match std::env::var("LENSDIST_SIMD").as_deref() {
-            Ok("baseline") | Ok("sse2") => Simd::Baseline,
-            Ok("avx2") => Simd::Avx2,
-            _ => Simd::Avx512,
-        };
-        detected_simd().min(cap)
+        let value = std::env::var("LENSDIST_SIMD").ok();
+        let cap = simd_cap(value.as_deref()).unwrap_or_else(|msg| {
+            eprintln!("lensdist: warning: {msg}");
+            None
+        });
+        detected_simd().min(cap.unwrap_or(Simd::Avx512))
     })
 }
 

@@ -19,6 +19,9 @@ const SCAN_FLOOR: f64 = 1e-12;
 const FINE_FROM: f64 = 1e-4;
 const COARSE_PER_DECADE: usize = 48;
 const FINE_PER_DECADE: usize = 384;
+/// The lowest window the scan moves down to (see `fold_radius`): 1e-300, where every
+/// model is its linear part, whose determinant at the centre is checked positive.
+const WINDOW_END: f64 = 1e-300;
 /// Directions scanned for a model without rotational symmetry (every 5°).
 const RAY_DIRECTIONS: usize = 72;
 /// Bisection steps: 60 halvings take any bracket below one ulp of the radius.
@@ -62,7 +65,8 @@ fn first_fold<M: Model>(m: &M, dp: &[Dual<2>], theta: f64, grid: impl Iterator<I
     f64::INFINITY
 }
 
-fn geometric_grid(limit: f64) -> impl Iterator<Item = f64> {
+/// The geometric scan grid from `floor` up to `limit` (see [`SCAN_FLOOR`]).
+fn geometric_grid(floor: f64, limit: f64) -> impl Iterator<Item = f64> {
     let decades = |from: f64, to: f64| (to / from).log10();
     let segment = move |from: f64, to: f64, per_decade: usize| {
         let n = (decades(from, to) * per_decade as f64).round() as i32;
@@ -71,9 +75,8 @@ fn geometric_grid(limit: f64) -> impl Iterator<Item = f64> {
         // limit λ times larger scans λ times larger radii (to rounding).
         (0..n).map(move |i| from * ratio.powi(i))
     };
-    let floor = limit * SCAN_FLOOR;
     let fine = limit * FINE_FROM;
-    segment(floor, fine, COARSE_PER_DECADE)
+    segment(floor.min(fine), fine, COARSE_PER_DECADE)
         .chain(segment(fine, limit, FINE_PER_DECADE))
         .chain(std::iter::once(limit))
 }
@@ -95,7 +98,20 @@ fn fold_radius<M: Model>(m: &M, limit: f64) -> f64 {
     if det_at(m, &dp, 0.0, [1.0, 0.0]) <= 0.0 {
         return 0.0;
     }
-    let scan = |theta: f64| first_fold(m, &dp, theta, geometric_grid(limit));
+    let start = m.domain_scan_start().min(limit);
+    let scan = |theta: f64| {
+        let dir = [theta.cos(), theta.sin()];
+        let (mut floor, mut top) = (start * SCAN_FLOOR, limit);
+        // A first sample that already fails (a determinant that overflowed there: Brown
+        // k = [0.25, 4e-292] scans to 1e145, where r⁴ is past float64) would end the disk
+        // at 0. Move the scan down by its own span until its first sample is inside; the
+        // fold then lies in that window, whose top failed as the first sample above it.
+        while floor > WINDOW_END && det_at(m, &dp, floor, dir) <= 0.0 {
+            top = floor;
+            floor *= SCAN_FLOOR;
+        }
+        first_fold(m, &dp, theta, geometric_grid(floor, top))
+    };
     if m.radially_symmetric() {
         return scan(0.0);
     }

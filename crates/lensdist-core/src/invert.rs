@@ -131,11 +131,32 @@ fn x_scale(xn: f64, qn: f64, j: &[[f64; 2]; 2]) -> f64 {
     }
 }
 
-// Not `hypot`: libm's costs ~20 ns and the batch calls this several times per step;
-// overflow needs |v| > 1e154, far outside any lens model.
+/// Below and above these, a sum of squares of coordinates loses digits to underflow or
+/// overflows: |v| ~ 1e-200 would square to 0 and make every residual test pass (0 ≤ 0),
+/// |v| ~ 1e200 to inf and make it fail or pass whatever the point.
+const SQUARES_MIN: f64 = 1e-290;
+const SQUARES_MAX: f64 = 1e290;
+
+/// |v|, exact at every scale of float64. Not `hypot` throughout: libm's costs ~20 ns and
+/// the batch calls this several times per step, so it is the fallback only where the
+/// squares leave the safe range.
 #[inline(always)]
-fn norm(v: [f64; 2]) -> f64 {
-    (v[0] * v[0] + v[1] * v[1]).sqrt()
+pub(crate) fn norm(v: [f64; 2]) -> f64 {
+    let s = v[0] * v[0] + v[1] * v[1];
+    if s > SQUARES_MIN && s < SQUARES_MAX {
+        s.sqrt()
+    } else {
+        v[0].hypot(v[1])
+    }
+}
+
+/// The residual |f(x) − q| reported for a returned point: the model's direct map
+/// evaluated once at x, the same way for every model and every path (closed form,
+/// Newton, the block kernels' scalar fallback).
+#[inline(always)]
+fn residual_at<M: Model>(m: &M, x: [f64; 2], q: [f64; 2]) -> f64 {
+    let f = m.apply(x);
+    norm([f[0] - q[0], f[1] - q[1]])
 }
 
 /// Solves f(x) = q for x, where f is `m`'s direct map; `dp` is `m.params()` lifted to
@@ -162,8 +183,7 @@ pub fn invert_point<M: Model>(m: &M, dp: &[Dual<2>], q: [f64; 2], opts: &Inverse
     };
     let qn = norm(q);
     if let Some(x) = m.closed_form_inverse(q) {
-        let f = m.apply(x);
-        let residual = norm([f[0] - q[0], f[1] - q[1]]);
+        let residual = residual_at(m, x, q);
         let xn = norm(x);
         let xs = if xn <= FAR_RATIO * qn {
             xn
@@ -212,9 +232,19 @@ pub fn invert_point<M: Model>(m: &M, dp: &[Dual<2>], q: [f64; 2], opts: &Inverse
         }
         let scale = qn + x_scale(norm(x), qn, &j);
         if rn <= RESIDUAL_TOL * scale {
+            // One more step takes the point to round-off, except where it does not: next
+            // to a fold or pole the step can overshoot (or be clipped onto the boundary)
+            // and land far from the solution. The polished point is kept only where its
+            // own residual is no worse, so the residual reported is the returned point's.
             let polished = clip([x[0] + dx[0], x[1] + dx[1]]);
             if polished[0].is_finite() && polished[1].is_finite() {
-                x = polished;
+                let (fp, jp) = m.map_with_jacobian(dp, polished);
+                let rp = norm([fp[0] - q[0], fp[1] - q[1]]);
+                if rp <= rn {
+                    x = polished;
+                    j = jp;
+                    rn = rp;
+                }
             }
             status = Status::Converged;
             break;
@@ -255,6 +285,14 @@ pub fn invert_point<M: Model>(m: &M, dp: &[Dual<2>], q: [f64; 2], opts: &Inverse
         let det = j[0][0] * j[1][1] - j[0][1] * j[1][0];
         if det.is_nan() || det <= 0.0 || norm(x) > opts.domain_radius {
             status = Status::OutsideDomain;
+        } else {
+            // The verdict and the reported residual are those of the returned point,
+            // evaluated as every other path evaluates it (the iteration's own value may
+            // come from a model's analytic Jacobian override, an ulp away).
+            rn = residual_at(m, x, q);
+            if rn.is_nan() || rn > STALL_ACCEPT_TOL * (qn + x_scale(norm(x), qn, &j)) {
+                status = Status::NotConverged;
+            }
         }
     } else if norm(x) >= rmax * (1.0 - 1e-9) || norm(x) > RUNAWAY_RATIO * FAR_RATIO * qn {
         // Stuck on the boundary of the domain, or running off to infinity after the bound
@@ -356,15 +394,14 @@ pub fn invert_lanes<M: Model, const B: usize>(
             // (|f − q|² = err2 / weight, compared without the division.)
             let t = tol2(x, y);
             let pass = mask::<B>(|l| n.err2.0[l] <= t.0[l] * n.weight.0[l]);
-            let (px, py) = (x + n.dx, y + n.dy);
-            if block.accept(
-                pass,
-                &mut done,
-                [px, py, n.err2, n.weight, n.det],
-                steps,
-                &mut out,
-                info.as_deref_mut(),
-            ) {
+            // A lane that passes here is returned as it is, with the residual just
+            // computed, like one passing the cheap check below: polishing it by the step
+            // at hand would return a point whose residual nobody evaluated (next to a fold
+            // the step can overshoot), and evaluating it costs a sixth of the block
+            // (Kinect rational camera, 1M points: 30 → 36 ms). Its error is at most the
+            // tolerance over J's smallest singular value, far inside the 1e-12 bound.
+            let at = [x, y, n.err2, n.weight, n.det];
+            if block.accept(pass, &mut done, at, steps, &mut out, info.as_deref_mut()) {
                 return (out[0], out[1]);
             }
         }
@@ -434,7 +471,16 @@ impl<M: Model, const B: usize> Block<'_, M, B> {
         // NaN anywhere fails these comparisons and takes the careful path, as do far
         // preimages, whose tolerance needs the Jacobian (see FAR_RATIO).
         let far2 = self.q2 * (FAR_RATIO * FAR_RATIO);
-        let ok = mask::<B>(|l| r2.0[l] < r2max && det.0[l] > 0.0 && r2.0[l] <= far2.0[l]);
+        // Targets whose squares underflow or overflow (|q| past ~1e±145) fail the block's
+        // sqrt-free tests for no reason or pass them for any point: the careful path,
+        // which measures with a scale-safe norm, judges them.
+        let ok = mask::<B>(|l| {
+            r2.0[l] < r2max
+                && det.0[l] > 0.0
+                && r2.0[l] <= far2.0[l]
+                && self.q2.0[l] > SQUARES_MIN
+                && self.q2.0[l] < SQUARES_MAX
+        });
         let good = new & ok;
         if good != 0 {
             for l in 0..B {

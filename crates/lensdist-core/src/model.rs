@@ -183,6 +183,15 @@ pub trait Model: Send + Sync + Clone + 'static {
     /// limit λ times larger.
     fn domain_scan_limit(&self) -> f64;
 
+    /// The smallest radius from which a term of the map may bend it (|c|^(-1/e) for a term
+    /// c·r^e): the domain scan starts [`crate::domain`]'s twelve decades below the smaller
+    /// of this and the scan limit. A model whose coefficients span many decades (Brown with
+    /// p2 = 1e-30 beside k1 = −0.5) needs it: twelve decades below its limit lie past its
+    /// fold. Scales with the units as the limit does. Default: the limit.
+    fn domain_scan_start(&self) -> f64 {
+        self.domain_scan_limit()
+    }
+
     /// Where the model itself ends: the radius of a pole or branch end of its formula
     /// (FOV's tan(ω r) at ω r = π/2), past which it is not defined even where the formula
     /// still evaluates. The invertible domain is the smaller of this and the fold, and the

@@ -7,7 +7,7 @@ use numpy::{Element, PyArray3, PyArrayMethods, PyReadonlyArray3, PyUntypedArrayM
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 
-use crate::{check_threads, run_kernel};
+use crate::{boundary, check_threads, new_array, run_kernel};
 
 /// The kernel, border rule and fill value named as the Python API names them.
 pub fn resample(interpolation: &str, cubic_a: f32, border: &str, fill: f32) -> PyResult<Resample> {
@@ -95,13 +95,10 @@ fn output<'py, T: Element>(
     h: usize,
     c: usize,
 ) -> PyResult<(Bound<'py, PyArray3<T>>, &'py mut [T])> {
-    let n = w
-        .checked_mul(h)
-        .and_then(|n| n.checked_mul(c))
-        .filter(|&n| n <= isize::MAX as usize / 8)
-        .ok_or_else(|| PyValueError::new_err(format!("output of {w} × {h} × {c} samples is too large")))?;
-    // SAFETY: a new array; every element is written by the kernel before Python sees it.
-    let arr = unsafe { PyArray3::<T>::new(py, [h, w, c], false) };
+    // A new array (NumPy's MemoryError when it cannot be had); every element is written by
+    // the kernel before Python sees it.
+    let arr = new_array::<T, 3>(py, [h, w, c])?;
+    let n = w * h * c;
     let buf = if n == 0 {
         &mut []
     } else {
@@ -125,38 +122,40 @@ pub fn remap_image<'py>(
     fill: f32,
     threads: usize,
 ) -> PyResult<(Py<PyAny>, usize)> {
-    let threads = check_threads(threads)?;
-    let how = resample(interpolation, cubic_a, border, fill)?;
-    let shape = map.shape();
-    if shape[2] != 2 {
-        return Err(PyValueError::new_err(format!(
-            "map must have shape (H, W, 2), got ({}, {}, {})",
-            shape[0], shape[1], shape[2]
-        )));
-    }
-    let (h, w) = (shape[0], shape[1]);
-    let m = map
-        .as_slice()
-        .map_err(|_| PyValueError::new_err("map must be a C-contiguous float32 array"))?;
-    fn go<'py, T: Element + Sample>(
-        py: Python<'py>,
-        a: &PyReadonlyArray3<'py, T>,
-        m: &[f32],
-        w: usize,
-        h: usize,
-        how: &Resample,
-        threads: usize,
-    ) -> PyResult<(Py<PyAny>, usize)> {
-        let img = view(a)?;
-        let (arr, buf) = output::<T>(py, w, h, img.channels())?;
-        let n = run_kernel(py, || remap(&img, m, w, h, buf, how, threads))?;
-        Ok((arr.into_any().unbind(), n))
-    }
-    match Source::new(src)? {
-        Source::U8(a) => go(py, &a, m, w, h, &how, threads),
-        Source::U16(a) => go(py, &a, m, w, h, &how, threads),
-        Source::F32(a) => go(py, &a, m, w, h, &how, threads),
-    }
+    boundary(|| {
+        let threads = check_threads(threads)?;
+        let how = resample(interpolation, cubic_a, border, fill)?;
+        let shape = map.shape();
+        if shape[2] != 2 {
+            return Err(PyValueError::new_err(format!(
+                "map must have shape (H, W, 2), got ({}, {}, {})",
+                shape[0], shape[1], shape[2]
+            )));
+        }
+        let (h, w) = (shape[0], shape[1]);
+        let m = map
+            .as_slice()
+            .map_err(|_| PyValueError::new_err("map must be a C-contiguous float32 array"))?;
+        fn go<'py, T: Element + Sample>(
+            py: Python<'py>,
+            a: &PyReadonlyArray3<'py, T>,
+            m: &[f32],
+            w: usize,
+            h: usize,
+            how: &Resample,
+            threads: usize,
+        ) -> PyResult<(Py<PyAny>, usize)> {
+            let img = view(a)?;
+            let (arr, buf) = output::<T>(py, w, h, img.channels())?;
+            let n = run_kernel(py, || remap(&img, m, w, h, buf, how, threads))?;
+            Ok((arr.into_any().unbind(), n))
+        }
+        match Source::new(src)? {
+            Source::U8(a) => go(py, &a, m, w, h, &how, threads),
+            Source::U16(a) => go(py, &a, m, w, h, &how, threads),
+            Source::F32(a) => go(py, &a, m, w, h, &how, threads),
+        }
+    })
 }
 
 /// `CoreModel.remap_image`: `src` resampled at the model's map of each pixel of a new

@@ -4,8 +4,13 @@
 use lensdist_core::batch::MAX_THREADS;
 use lensdist_core::batch::{Affine, Frame};
 use lensdist_core::{Direction, DynModel, InfoOut, InverseOptions, Layout, MapKind, Status, REGISTRY};
-use numpy::{PyArray1, PyArray2, PyArray3, PyArrayMethods, PyReadonlyArray2, PyUntypedArrayMethods};
-use pyo3::exceptions::{PyRuntimeError, PyValueError};
+use numpy::ndarray::{Dim, Dimension};
+use numpy::npyffi::{get_type_object, npy_intp, NpyTypes, PY_ARRAY_API};
+use numpy::{
+    Element, PyArray, PyArray1, PyArray2, PyArray3, PyArrayDescrMethods, PyArrayMethods, PyReadonlyArray2,
+    PyUntypedArrayMethods,
+};
+use pyo3::exceptions::{PyMemoryError, PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use std::collections::BTreeMap;
 use std::sync::OnceLock;
@@ -28,7 +33,7 @@ fn points<'a>(pts: &'a PyReadonlyArray2<'_, f64>) -> PyResult<&'a [f64]> {
         )));
     }
     pts.as_slice()
-        .map_err(|_| PyValueError::new_err("expected a C-contiguous (N, 2) float64 array"))
+        .map_err(|_| PyValueError::new_err("expected a C-contiguous, aligned (N, 2) float64 array"))
 }
 
 /// `[(name, summary, layout_keys, default_direction)]` for every registered model.
@@ -94,27 +99,73 @@ fn check_threads(threads: usize) -> PyResult<usize> {
     Ok(threads)
 }
 
-/// Runs a kernel with the GIL released; a panic in it (a bug) becomes a Python
-/// RuntimeError instead of aborting the interpreter's caller with a PanicException.
+/// The one boundary between Rust panics and Python: every function of this module runs
+/// its body through it, so a panic anywhere (a bug, in the core or in these bindings)
+/// becomes a `RuntimeError` naming it, never a `pyo3_runtime.PanicException` (a
+/// `BaseException` that `except Exception` does not catch). Allocation failure is not a
+/// panic here: outputs come from [`new_array`], which returns NumPy's `MemoryError`.
+pub(crate) fn boundary<T>(f: impl FnOnce() -> PyResult<T>) -> PyResult<T> {
+    std::panic::catch_unwind(std::panic::AssertUnwindSafe(f)).unwrap_or_else(|e| {
+        let msg = e
+            .downcast_ref::<String>()
+            .cloned()
+            .or_else(|| e.downcast_ref::<&str>().map(|s| s.to_string()))
+            .unwrap_or_else(|| "unknown".into());
+        Err(PyRuntimeError::new_err(format!("lensdist core failed: {msg}")))
+    })
+}
+
+/// Runs a kernel with the GIL released (a panic in it unwinds to [`boundary`]).
 fn run_kernel<T: Send>(py: Python<'_>, f: impl FnOnce() -> T + Send) -> PyResult<T> {
-    py.detach(|| std::panic::catch_unwind(std::panic::AssertUnwindSafe(f)))
-        .map_err(|e| {
-            let msg = e
-                .downcast_ref::<String>()
-                .cloned()
-                .or_else(|| e.downcast_ref::<&str>().map(|s| s.to_string()))
-                .unwrap_or_else(|| "unknown".into());
-            PyRuntimeError::new_err(format!("lensdist core failed: {msg}"))
-        })
+    Ok(py.detach(f))
+}
+
+/// A new C-contiguous NumPy array of shape `dims`, its elements not initialized (every
+/// caller's kernel writes them all). A failed allocation is NumPy's own `MemoryError`
+/// (naming the shape), where `PyArray::new` would panic on the null pointer; a shape past
+/// `isize::MAX` elements is a `MemoryError` too, checked before NumPy sees it.
+pub(crate) fn new_array<'py, T: Element, const N: usize>(
+    py: Python<'py>,
+    dims: [usize; N],
+) -> PyResult<Bound<'py, PyArray<T, Dim<[usize; N]>>>>
+where
+    Dim<[usize; N]>: Dimension,
+{
+    let elements = dims.iter().try_fold(std::mem::size_of::<T>(), |a, &d| a.checked_mul(d));
+    if elements.is_none_or(|bytes| bytes > isize::MAX as usize) {
+        return Err(PyMemoryError::new_err(format!(
+            "an array of shape {dims:?} ({}) does not fit in memory",
+            std::any::type_name::<T>()
+        )));
+    }
+    let mut shape = dims.map(|d| d as npy_intp);
+    // SAFETY: the arguments are those `PyArray::new` passes (C order, no data, no strides:
+    // NumPy allocates); a null result carries NumPy's exception, which becomes the PyErr.
+    unsafe {
+        let ptr = PY_ARRAY_API.PyArray_NewFromDescr(
+            py,
+            get_type_object(py, NpyTypes::PyArray_Type),
+            T::get_dtype(py).into_dtype_ptr(),
+            N as std::os::raw::c_int,
+            shape.as_mut_ptr(),
+            std::ptr::null_mut(),
+            std::ptr::null_mut(),
+            0,
+            std::ptr::null_mut(),
+        );
+        Ok(Bound::from_owned_ptr_or_err(py, ptr)?.cast_into_unchecked())
+    }
 }
 
 #[pymethods]
 impl CoreModel {
     #[new]
     fn new(name: &str, direction: &str, layout: BTreeMap<String, usize>, params: Vec<f64>) -> PyResult<Self> {
-        Ok(CoreModel {
-            model: build(name, direction, layout, params)?,
-            radius: OnceLock::new(),
+        boundary(|| {
+            Ok(CoreModel {
+                model: build(name, direction, layout, params)?,
+                radius: OnceLock::new(),
+            })
         })
     }
 
@@ -125,11 +176,13 @@ impl CoreModel {
 
     /// The radius of the invertible disk of the direct map (`inf`: it never folds).
     fn invertible_radius(&self, py: Python<'_>) -> PyResult<f64> {
-        if let Some(r) = self.radius.get() {
-            return Ok(*r);
-        }
-        let r = run_kernel(py, || self.model.invertible_radius())?;
-        Ok(*self.radius.get_or_init(|| r))
+        boundary(|| {
+            if let Some(r) = self.radius.get() {
+                return Ok(*r);
+            }
+            let r = run_kernel(py, || self.model.invertible_radius())?;
+            Ok(*self.radius.get_or_init(|| r))
+        })
     }
 
     /// Where the model itself ends (a pole of its formula); `inf` for most models.
@@ -151,34 +204,38 @@ impl CoreModel {
         post: Option<[f64; 6]>,
         with_info: bool,
     ) -> PyResult<(Bound<'py, PyArray2<f64>>, Option<Flags<'py>>)> {
-        let threads = check_threads(threads)?;
-        let src = points(&pts)?;
-        let n = src.len() / 2;
-        let fr = frame(pre, post);
-        let (arr, out) = output(py, n)?;
-        if !with_info {
-            run_kernel(py, || self.model.direct_in(src, out, &fr, threads))?;
-            return Ok((arr, None));
-        }
-        // SAFETY: new arrays, each element written below before Python sees it.
-        let status = unsafe { PyArray1::<u8>::new(py, [n], false) };
-        let residual = unsafe { PyArray1::<f64>::new(py, [n], false) };
-        let iterations = PyArray1::<u32>::zeros(py, [n], false);
-        let st = unsafe { slice_of(&status, n) };
-        let re = unsafe { slice_of(&residual, n) };
-        run_kernel(py, || {
-            self.model.direct_in(src, out, &fr, threads);
-            // Branch-free, so the flags cost a fraction of the map: the kernel leaves NaN
-            // exactly where there is no point.
-            let (none, nonfin) = (Status::OutsideDomain as u8, Status::NonFinite as u8);
-            for (i, (p, o)) in src.chunks_exact(2).zip(out.chunks_exact(2)).enumerate() {
-                let bad = o[0].is_nan() as u8;
-                let input_bad = (!(p[0].is_finite() && p[1].is_finite())) as u8;
-                st[i] = bad * (none - input_bad * (none - nonfin));
-                re[i] = if bad == 1 { f64::NAN } else { 0.0 };
+        boundary(|| {
+            let threads = check_threads(threads)?;
+            let src = points(&pts)?;
+            let n = src.len() / 2;
+            let fr = frame(pre, post);
+            let (arr, out) = output(py, n)?;
+            if !with_info {
+                run_kernel(py, || self.model.direct_in(src, out, &fr, threads))?;
+                return Ok((arr, None));
             }
-        })?;
-        Ok((arr, Some((status, iterations, residual))))
+            // New arrays, each element written below before Python sees it.
+            let status = new_array::<u8, 1>(py, [n])?;
+            let residual = new_array::<f64, 1>(py, [n])?;
+            let iterations = new_array::<u32, 1>(py, [n])?;
+            let st = unsafe { slice_of(&status, n) };
+            let re = unsafe { slice_of(&residual, n) };
+            let it = unsafe { slice_of(&iterations, n) };
+            run_kernel(py, || {
+                self.model.direct_in(src, out, &fr, threads);
+                it.fill(0);
+                // Branch-free, so the flags cost a fraction of the map: the kernel leaves NaN
+                // exactly where there is no point.
+                let (none, nonfin) = (Status::OutsideDomain as u8, Status::NonFinite as u8);
+                for (i, (p, o)) in src.chunks_exact(2).zip(out.chunks_exact(2)).enumerate() {
+                    let bad = o[0].is_nan() as u8;
+                    let input_bad = (!(p[0].is_finite() && p[1].is_finite())) as u8;
+                    st[i] = bad * (none - input_bad * (none - nonfin));
+                    re[i] = if bad == 1 { f64::NAN } else { 0.0 };
+                }
+            })?;
+            Ok((arr, Some((status, iterations, residual))))
+        })
     }
 
     /// The inverse map of `(N, 2)` points: `(points, status, iterations, residual)`; the
@@ -196,43 +253,45 @@ impl CoreModel {
         post: Option<[f64; 6]>,
         with_info: bool,
     ) -> PyResult<(Bound<'py, PyArray2<f64>>, Option<Flags<'py>>)> {
-        let threads = check_threads(threads)?;
-        let radius = if domain_radius.is_nan() {
-            self.invertible_radius(py)?
-        } else {
-            domain_radius
-        };
-        let src = points(&pts)?;
-        let n = src.len() / 2;
-        let fr = frame(pre, post);
-        let (arr, out) = output(py, n)?;
-        let opts = InverseOptions {
-            max_iterations,
-            domain_radius: radius,
-        };
-        let flags = if with_info {
-            // SAFETY: new arrays, each element written below before Python sees it.
-            let status = unsafe { PyArray1::<u8>::new(py, [n], false) };
-            let iterations = unsafe { PyArray1::<u32>::new(py, [n], false) };
-            let residual = unsafe { PyArray1::<f64>::new(py, [n], false) };
-            let st = unsafe { slice_of(&status, n) };
-            let it = unsafe { slice_of(&iterations, n) };
-            let re = unsafe { slice_of(&residual, n) };
-            // The kernels write each block's verdicts straight into the three arrays.
-            let info = InfoOut::Arrays {
-                status: st,
-                iterations: it,
-                residual: re,
+        boundary(|| {
+            let threads = check_threads(threads)?;
+            let radius = if domain_radius.is_nan() {
+                self.invertible_radius(py)?
+            } else {
+                domain_radius
             };
-            run_kernel(py, || self.model.inverse_in(src, out, info, &opts, &fr, threads))?;
-            Some((status, iterations, residual))
-        } else {
-            run_kernel(py, || {
-                self.model.inverse_in(src, out, InfoOut::Skip, &opts, &fr, threads)
-            })?;
-            None
-        };
-        Ok((arr, flags))
+            let src = points(&pts)?;
+            let n = src.len() / 2;
+            let fr = frame(pre, post);
+            let (arr, out) = output(py, n)?;
+            let opts = InverseOptions {
+                max_iterations,
+                domain_radius: radius,
+            };
+            let flags = if with_info {
+                // New arrays, each element written below before Python sees it.
+                let status = new_array::<u8, 1>(py, [n])?;
+                let iterations = new_array::<u32, 1>(py, [n])?;
+                let residual = new_array::<f64, 1>(py, [n])?;
+                let st = unsafe { slice_of(&status, n) };
+                let it = unsafe { slice_of(&iterations, n) };
+                let re = unsafe { slice_of(&residual, n) };
+                // The kernels write each block's verdicts straight into the three arrays.
+                let info = InfoOut::Arrays {
+                    status: st,
+                    iterations: it,
+                    residual: re,
+                };
+                run_kernel(py, || self.model.inverse_in(src, out, info, &opts, &fr, threads))?;
+                Some((status, iterations, residual))
+            } else {
+                run_kernel(py, || {
+                    self.model.inverse_in(src, out, InfoOut::Skip, &opts, &fr, threads)
+                })?;
+                None
+            };
+            Ok((arr, flags))
+        })
     }
 
     /// The map of every pixel (column, row) of a `width` × `height` image, between the
@@ -252,23 +311,22 @@ impl CoreModel {
         post: Option<[f64; 6]>,
         max_iterations: u32,
     ) -> PyResult<(Bound<'py, PyArray3<f32>>, usize)> {
-        let threads = check_threads(threads)?;
-        let n = width
-            .checked_mul(height)
-            .and_then(|n| n.checked_mul(2))
-            .filter(|&n| n <= isize::MAX as usize / 4)
-            .ok_or_else(|| PyValueError::new_err(format!("map of {width} × {height} pixels is too large")))?;
-        let kind = self.map_kind(py, inverse, max_iterations)?;
-        let fr = frame(pre, post);
-        // SAFETY: a new array, every element written by the kernel before Python sees it.
-        let arr = unsafe { PyArray3::<f32>::new(py, [height, width, 2], false) };
-        let out: &mut [f32] = if n == 0 {
-            &mut []
-        } else {
-            unsafe { std::slice::from_raw_parts_mut(arr.data(), n) }
-        };
-        let invalid = run_kernel(py, || self.model.map_image(width, height, &kind, &fr, out, threads))?;
-        Ok((arr, invalid))
+        boundary(|| {
+            let threads = check_threads(threads)?;
+            let kind = self.map_kind(py, inverse, max_iterations)?;
+            let fr = frame(pre, post);
+            // A new array (its size checked there), every element written by the kernel
+            // before Python sees it.
+            let arr = new_array::<f32, 3>(py, [height, width, 2])?;
+            let n = 2 * width * height;
+            let out: &mut [f32] = if n == 0 {
+                &mut []
+            } else {
+                unsafe { std::slice::from_raw_parts_mut(arr.data(), n) }
+            };
+            let invalid = run_kernel(py, || self.model.map_image(width, height, &kind, &fr, out, threads))?;
+            Ok((arr, invalid))
+        })
     }
 
     /// `src` ((H, W, C) uint8/uint16/float32) resampled at this model's map of every pixel
@@ -292,20 +350,22 @@ impl CoreModel {
         border: &str,
         fill: f32,
     ) -> PyResult<(Py<PyAny>, usize)> {
-        let threads = check_threads(threads)?;
-        let how = image::resample(interpolation, cubic_a, border, fill)?;
-        let kind = self.map_kind(py, inverse, max_iterations)?;
-        image::remap_fused(
-            py,
-            &*self.model,
-            &kind,
-            &frame(pre, post),
-            src,
-            width,
-            height,
-            &how,
-            threads,
-        )
+        boundary(|| {
+            let threads = check_threads(threads)?;
+            let how = image::resample(interpolation, cubic_a, border, fill)?;
+            let kind = self.map_kind(py, inverse, max_iterations)?;
+            image::remap_fused(
+                py,
+                &*self.model,
+                &kind,
+                &frame(pre, post),
+                src,
+                width,
+                height,
+                &how,
+                threads,
+            )
+        })
     }
 
     /// Jacobians of the direct map: `(N, 2, 2)` with respect to the point (`wrt="point"`)
@@ -317,29 +377,35 @@ impl CoreModel {
         wrt: &str,
         threads: usize,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        let threads = check_threads(threads)?;
-        let src = points(&pts)?;
-        let n = src.len() / 2;
-        let by_point = match wrt {
-            "point" => true,
-            "params" => false,
-            other => {
-                return Err(PyValueError::new_err(format!(
-                    "wrt must be \"point\" or \"params\", got {other:?}"
-                )))
-            }
-        };
-        let per_point = if by_point { 4 } else { 2 * self.model.params().len() };
-        let out = run_kernel(py, || {
-            let mut out = vec![0.0; n * per_point];
-            if by_point {
-                self.model.jacobian_point(src, &mut out, threads);
-            } else {
-                self.model.jacobian_params(src, &mut out, threads);
-            }
-            out
-        })?;
-        Ok(PyArray1::from_vec(py, out))
+        boundary(|| {
+            let threads = check_threads(threads)?;
+            let src = points(&pts)?;
+            let n = src.len() / 2;
+            let by_point = match wrt {
+                "point" => true,
+                "params" => false,
+                other => {
+                    return Err(PyValueError::new_err(format!(
+                        "wrt must be \"point\" or \"params\", got {other:?}"
+                    )))
+                }
+            };
+            let per_point = if by_point { 4 } else { 2 * self.model.params().len() };
+            // (A count past usize saturates, and `new_array` refuses it as a MemoryError.)
+            let len = n.saturating_mul(per_point);
+            // NumPy's allocation, not a Vec's: a Vec that cannot be allocated aborts the process.
+            let arr = new_array::<f64, 1>(py, [len])?;
+            let out = unsafe { slice_of(&arr, len) };
+            run_kernel(py, || {
+                out.fill(0.0);
+                if by_point {
+                    self.model.jacobian_point(src, out, threads);
+                } else {
+                    self.model.jacobian_params(src, out, threads);
+                }
+            })?;
+            Ok(arr)
+        })
     }
 }
 
@@ -373,9 +439,9 @@ fn frame(pre: Option<[f64; 6]>, post: Option<[f64; 6]>) -> Frame {
 /// pages on large arrays, so filling 16 MB takes 8 page faults instead of 4096 — a few ms
 /// per million points that a Rust `Vec` would spend in the kernel zeroing 4 KB pages.
 fn output<'py>(py: Python<'py>, n: usize) -> PyResult<(Bound<'py, PyArray2<f64>>, &'py mut [f64])> {
-    // SAFETY: the array is new, so nothing else refers to its buffer; every element is
-    // written by the kernels before Python sees it.
-    let arr = unsafe { PyArray2::<f64>::new(py, [n, 2], false) };
+    // The array is new, so nothing else refers to its buffer; every element is written by
+    // the kernels before Python sees it.
+    let arr = new_array::<f64, 2>(py, [n, 2])?;
     if n == 0 {
         return Ok((arr, &mut []));
     }
@@ -410,12 +476,21 @@ const MAX_SERIES_ORDER: usize = 10_000;
 /// b1..b_order of the inverse series of r' = r (1 + k1 r² + …) (Drap & Lefèvre).
 #[pyfunction]
 fn inverse_series(py: Python<'_>, k: Vec<f64>, order: usize) -> PyResult<Vec<f64>> {
-    if order > MAX_SERIES_ORDER {
-        return Err(PyValueError::new_err(format!(
-            "order: at most {MAX_SERIES_ORDER} is supported, got {order}"
-        )));
-    }
-    run_kernel(py, || lensdist_core::series::inverse_series(&k, order))
+    boundary(|| {
+        if order > MAX_SERIES_ORDER {
+            return Err(PyValueError::new_err(format!(
+                "order: at most {MAX_SERIES_ORDER} is supported, got {order}"
+            )));
+        }
+        run_kernel(py, || lensdist_core::series::inverse_series(&k, order))
+    })
+}
+
+/// Panics inside a kernel with `message`: the test suite's way to hold [`boundary`] to
+/// its promise (no input reaches a panic on purpose, so nothing else can).
+#[pyfunction]
+fn _test_panic(py: Python<'_>, message: String) -> PyResult<()> {
+    boundary(|| run_kernel(py, || panic!("{message}")))
 }
 
 #[pymodule]
@@ -426,6 +501,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<CoreModel>()?;
     m.add_function(wrap_pyfunction!(inverse_series, m)?)?;
     m.add_function(wrap_pyfunction!(simd, m)?)?;
+    m.add_function(wrap_pyfunction!(_test_panic, m)?)?;
     m.add_function(wrap_pyfunction!(image::remap_image, m)?)?;
     Ok(())
 }

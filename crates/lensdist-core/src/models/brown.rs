@@ -386,6 +386,32 @@ impl Model for Brown {
         }
     }
 
+    fn domain_scan_start(&self) -> f64 {
+        let [k, d, p, s, t] = self.split(&self.params);
+        // Each term c·r^e bends the map from r ≈ |c|^(-1/e) on; the smallest such radius
+        // is where a fold may first appear, whatever the largest (the limit) is.
+        let mut start = self.domain_scan_limit();
+        let mut term = |c: f64, e: f64| {
+            if c != 0.0 && c.is_finite() {
+                start = start.min(c.abs().powf(-1.0 / e));
+            }
+        };
+        for (i, &c) in k.iter().chain(d).enumerate() {
+            let i = if i < k.len() { i } else { i - k.len() };
+            term(c, 2.0 * (i + 1) as f64);
+        }
+        for (&c, e) in p.iter().zip([1.0, 1.0, 2.0, 4.0]) {
+            term(c, e);
+        }
+        for (&c, e) in s.iter().zip([1.0, 3.0, 1.0, 3.0]) {
+            term(c, e);
+        }
+        for &c in t {
+            term(c.sin(), 1.0);
+        }
+        start
+    }
+
     #[inline(always)]
     fn map_with_jacobian(&self, dual_params: &[Dual<2>], pt: [f64; 2]) -> ([f64; 2], [[f64; 2]; 2]) {
         if !self.analytic_jacobian() {

@@ -91,12 +91,25 @@ impl Model for Fitzgibbon {
         true
     }
     fn closed_form_inverse(&self, q: [f64; 2]) -> Option<[f64; 2]> {
-        let s = q[0] * q[0] + q[1] * q[1];
-        let disc = 1.0 - 4.0 * self.params[0] * s;
-        if disc < 0.0 {
-            return Some([f64::NAN, f64::NAN]);
-        }
-        let f = 2.0 / (1.0 + disc.sqrt());
+        let lambda = self.params[0];
+        let qn = crate::invert::norm(q);
+        // Past |q| = 1 the factor is written as 2u / (u + √(u² − 4λ)) with u = 1/|q|, the
+        // same number, so that |q|² never overflows: with λ < 0 a target of 1e200 has its
+        // preimage next to the pole at 1/√−λ, not at the centre.
+        let f = if qn <= 1.0 {
+            let disc = 1.0 - 4.0 * lambda * qn * qn;
+            if disc < 0.0 {
+                return Some([f64::NAN, f64::NAN]);
+            }
+            2.0 / (1.0 + disc.sqrt())
+        } else {
+            let u = 1.0 / qn;
+            let disc = u * u - 4.0 * lambda;
+            if disc < 0.0 {
+                return Some([f64::NAN, f64::NAN]);
+            }
+            2.0 * u / (u + disc.sqrt())
+        };
         Some([q[0] * f, q[1] * f])
     }
 }

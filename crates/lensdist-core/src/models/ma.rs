@@ -196,11 +196,14 @@ impl<const ID: usize> Model for Ma<ID> {
         if ID == 0 {
             return None;
         }
-        let rd = (q[0] * q[0] + q[1] * q[1]).sqrt();
+        // Scale-safe: |q| = 1e-200 squares to 0 and would answer the centre.
+        let rd = crate::invert::norm(q);
         if rd == 0.0 {
             return Some([0.0, 0.0]);
         }
         let r = self.undistort_radius(rd);
-        Some([q[0] * r / rd, q[1] * r / rd])
+        // (r / rd first: q · r overflows for |q| ~ 1e200.)
+        let f = r / rd;
+        Some([q[0] * f, q[1] * f])
     }
 }
