@@ -134,8 +134,8 @@ def test_decentering_is_fitted_too():
     assert np.all(np.sign(lsq.p) == -np.sign(m.p))
     assert rep_mm.max_px < rep.max_px
     # Brown's form cannot hold the exact inverse of decentering (the inverse has cross
-    # terms p·k r⁴ … of its own): this camera keeps ~0.14 px mean, 0.7 px max at the
-    # corners however many radial terms. Without p1, p2 it is much worse.
+    # terms p·k r⁴ … of its own): this camera keeps 0.05 px mean, 0.17 px minimax max at
+    # the corners however many radial terms. Without p1, p2 it is much worse.
     assert rep.mean_px < 0.2 and rep_mm.max_px < 1.0
     radial_only = ld.Brown(k=lsq.k, direction="correction")
     assert ld.inverse_report(m, radial_only, frame).mean_px > 2 * rep.mean_px

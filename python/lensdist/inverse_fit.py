@@ -11,6 +11,7 @@ approximation under test (docs/inversion.md#frame-optimal).
 from __future__ import annotations
 
 import math
+import sys
 from dataclasses import dataclass, field, replace
 from typing import Literal
 
@@ -183,7 +184,10 @@ def _is_series(model: Brown, inverse: Brown) -> bool:
     if model.p or model.s or model.tilt or model.denominator:
         return False
     n = min(2, len(inverse.k))
-    want = inverse_series(model.k, len(inverse.k))[:n]
+    try:
+        want = inverse_series(model.k, n)
+    except ValueError:
+        return False  # b1 or b2 is past the largest double: no double inverse is it
     got = np.asarray(inverse.k[:n], dtype=np.float64)
     return bool(np.all(np.abs(got - want) <= SERIES_REL * np.abs(want)))
 
@@ -234,7 +238,7 @@ def inverse_report(
 
 def _design(x: NDArray[np.float64], n_k: int, n_p: int, rho: float) -> NDArray[np.float64]:
     """Columns of the inverse's own formula minus the identity, for scaled coefficients
-    c_i = b_i ρ^(2i) and ρ² p: rows are x components then y components."""
+    c_i = b_i ρ^(2i) and ρ p: rows are x components then y components."""
     u = x / rho
     s = (u * u).sum(axis=1)
     n = len(x)
@@ -275,8 +279,39 @@ def _to_image(
 def _unscale(
     c: NDArray[np.float64], n_k: int, n_p: int, rho: float
 ) -> tuple[list[float], list[float]]:
-    k = [float(c[i] / rho ** (2 * (i + 1))) for i in range(n_k)]
-    p = [float(v / rho**2) for v in c[n_k : n_k + n_p]]
+    """b_i = c_i / ρ^(2i) and p = c / ρ, refused (naming the coefficient) where the
+    result is not a normal double.
+
+    ρ = m 2^x with m in [0.5, 1): ρ^(2i) = m^(2i) 2^(2ix), so dividing by m^(2i) (≥ 2^-40
+    for 20 coefficients) and then scaling by 2^(-2ix) exactly never overflows on the way
+    (ρ^(2i) alone does past ρ ≈ 5e7 with 20 coefficients). A b_i past the largest double
+    cannot be held; one below the smallest normal one has lost its bits, and the inverse's
+    own formula evaluates b_i r'^(2i) by Horner's rule, through b_i r'² first, which is
+    then wrong by far more than round-off (its term is c_i at the frame's edge)."""
+    m, x = math.frexp(rho)
+
+    def back(v: float, power: int, name: str) -> float:
+        try:
+            out = math.ldexp(float(v) / m**power, -power * x)
+        except OverflowError:
+            out = math.inf
+        if v != 0 and not sys.float_info.min <= abs(out) < math.inf:
+            # log10 |v / ρ^power|, for the message only.
+            size = math.log10(abs(v)) - power * math.log10(rho)
+            mant = math.copysign(10 ** (size % 1), v)
+            raise ValueError(
+                f"fit_inverse: {name} = c / ρ^{power} ≈ {mant:.3g}e{math.floor(size)} is "
+                f"outside float64's normal range "
+                f"({sys.float_info.min:.3g} … {sys.float_info.max:.4g}): the inverse's input "
+                f"reaches radius ρ = {rho:.6g} over the frame, and {name} scales as "
+                f"ρ^-{power}; express the model in a unit where the frame's radius is near 1 "
+                f"(e.g. focal-normalized) or fit fewer coefficients"
+            )
+        return out
+
+    k = [back(c[i], 2 * (i + 1), f"k{i + 1}") for i in range(n_k)]
+    # The decentering columns are 2xy/ρ, (r² + 2x²)/ρ, …: their unknowns are ρ p.
+    p = [back(v, 1, f"p{j + 1}") for j, v in enumerate(c[n_k : n_k + n_p])]
     return k, p
 
 

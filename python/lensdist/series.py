@@ -11,8 +11,10 @@ inverse map.
 from __future__ import annotations
 
 import math
+import sys
 from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass
+from fractions import Fraction
 from typing import Any
 
 import numpy as np
@@ -36,10 +38,109 @@ def inverse_series(k: Sequence[float] | NDArray[np.float64], order: int) -> NDAr
     Any number of input coefficients and any order. Applying it twice returns ``k`` (the
     paper's Remark 1): b_n depends only on k1..kn, so truncation loses nothing below the
     order, only round-off.
+
+    The series is computed at unit scale and scaled back (see ``_unit_exponent``), so
+    coefficients of any size give the same relative precision. A b_n past float64's
+    largest value raises ``ValueError`` naming it; one below its smallest normal value
+    comes back as its nearest double (subnormal or 0), which changes its term b_n r'^(2n)
+    by less than 2.5e-324 r'^(2n), round-off of the leading 1 wherever r'^(2n) is a double.
     """
     kk = as_coeffs(k, "k")
     n = _order(order)
-    return np.array(_core.inverse_series(list(kk), n), dtype=np.float64)
+    e = _unit_exponent(kk)
+    unit = _unit_series(kk, e, n)
+    if _first_unsafe(unit, e) is not None:
+        # At the coefficients' scale the series grows (or decays) like R^(-2n) with R its
+        # radius of convergence there; high orders then leave the range of a double
+        # before the true coefficients do. Rescale so that the computed growth is ~1.
+        shifted = e + _growth_shift(unit)
+        try:
+            unit, e = _unit_series(kk, shifted, n), shifted
+        except OverflowError:
+            pass  # a shift that large overflows k itself: the first pass's verdict stands
+    bad = _first_unsafe(unit, e)
+    if bad is not None:
+        raise ValueError(
+            f"inverse_series: b{bad + 1} cannot be computed in float64: the Lagrange "
+            f"recurrence leaves the range of a double at order {bad + 1} for these k"
+            + (f" (order {bad} or lower can be)" if bad else "")
+        )
+    return _from_unit(unit, e)
+
+
+# Scale covariance: measuring r in a unit s times larger maps k_i to k_i s^(2i) and b_n to
+# b_n s^(2n) (both are coefficients of r^(2i) relative to r). The series and its radius are
+# computed where the coefficients are O(1) and scaled back, so that neither 1e240 nor
+# 1e-300 reaches the recurrence, numpy.roots or the branch tracking.
+
+
+def _unit_exponent(k: Sequence[float]) -> int:
+    """The e for which k_i 2^(-2ie) are O(1): the integer nearest max_i log2|k_i| / (2i),
+    the unit in which the largest coefficient's own radius |k_i|^(-1/(2i)) is ~1.
+
+    Taken from the binary exponents (integers), so that ``k`` scaled by a power of two
+    gives ``e`` shifted by exactly that power and the same unit-scale coefficients, bit
+    for bit; scaling by a power of two is itself exact."""
+    return max(
+        ((math.frexp(v)[1] + i) // (2 * i) for i, v in enumerate(k, 1) if v != 0.0), default=0
+    )
+
+
+def _scaled(k: Sequence[float], e: int) -> list[float]:
+    """k_i 2^(-2ie). A coefficient that underflows here is at least 2^-1000 of the
+    dominant one at the unit scale, below the round-off of every result."""
+    return [math.ldexp(v, -2 * i * e) for i, v in enumerate(k, 1)]
+
+
+def _unit_series(k: Sequence[float], e: int, order: int) -> list[float]:
+    return list(_core.inverse_series(_scaled(k, e), order))
+
+
+def _first_unsafe(unit: Sequence[float], e: int) -> int | None:
+    """The index of the first unit-scale coefficient that cannot be scaled back to the
+    true b_n, or None. A non-finite one is an overflow inside the recurrence (its
+    intermediate powers of P are larger than b_n). A subnormal one has lost bits: scaling
+    it down (e ≤ 0) keeps its absolute error below 2.5e-324, harmless; scaling it up
+    (e > 0) would make that error a relative one, as would a 0 that underflowed through
+    subnormals. Other zeros are exact (k's structure makes them: k = (0, k2) has b_odd = 0)."""
+    underflowed = False
+    for i, v in enumerate(unit):
+        if not math.isfinite(v):
+            return i
+        tiny = abs(v) < sys.float_info.min
+        if e > 0 and tiny and (v != 0.0 or underflowed):
+            return i
+        underflowed = underflowed or (tiny and v != 0.0)
+    return None
+
+
+def _growth_shift(unit: Sequence[float]) -> int:
+    """The shift of the unit exponent that flattens the computed growth |b_n| ~ 2^(g n):
+    g from the last finite, normal coefficient (Cauchy–Hadamard's |b_n|^(1/n))."""
+    for n in range(len(unit), 0, -1):
+        v = abs(unit[n - 1])
+        if math.isfinite(v) and v >= sys.float_info.min:
+            return round(math.log2(v) / n / 2)
+    return 0
+
+
+def _from_unit(unit: Sequence[float], e: int) -> NDArray[np.float64]:
+    """b_n = B_n 2^(2ne); a b_n past the largest double is refused, naming it."""
+    out = np.empty(len(unit))
+    for i, v in enumerate(unit):
+        n = i + 1
+        try:
+            out[i] = math.ldexp(v, 2 * n * e)
+        except OverflowError:
+            log10 = math.log10(abs(v)) + 2 * n * e * math.log10(2.0)
+            mant = math.copysign(10 ** (log10 - math.floor(log10)), v)
+            raise ValueError(
+                f"inverse_series: b{n} ≈ {mant:.4g}e{math.floor(log10)} is past the largest "
+                f"float64 ({sys.float_info.max:.4g}); b_n scales as s^(2n) when the unit of "
+                f"length grows s-fold, so express k in a smaller unit or ask for order "
+                f"{n - 1} or lower"
+            ) from None
+    return out
 
 
 def _order(order: Any, what: str = "order") -> int:
@@ -66,9 +167,30 @@ class IntPolynomial:
         return iter(sorted(self.terms.items(), reverse=True))
 
     def __call__(self, k: Sequence[float]) -> float:
-        """The value at numeric k1..km (missing ones are 0)."""
+        """The value at numeric k1..km (missing ones are 0), correctly rounded where a
+        monomial leaves the range of a double; a value past the largest double raises
+        ``ValueError``."""
         kk = (*as_coeffs(k, "k"), *(0.0,) * self.n_vars)[: self.n_vars]
-        return math.fsum(c * math.prod(v**e for v, e in zip(kk, ex, strict=True)) for ex, c in self)
+        try:
+            terms = [c * math.prod(v**e for v, e in zip(kk, ex, strict=True)) for ex, c in self]
+            if all(_normal_term(t, kk, ex) for t, (ex, _) in zip(terms, self, strict=True)):
+                return math.fsum(terms)
+        except OverflowError:
+            pass
+        # A monomial overflowed or lost bits to underflow: the exact value in rationals
+        # (k's doubles are exact binary fractions), rounded once.
+        fk = [Fraction(v) for v in kk]
+        exact = sum(
+            (c * math.prod(v**e for v, e in zip(fk, ex, strict=True)) for ex, c in self),
+            Fraction(0),
+        )
+        try:
+            return float(exact)
+        except OverflowError:
+            raise ValueError(
+                f"IntPolynomial: the value at k = {list(kk)} is past the largest float64 "
+                f"({sys.float_info.max:.4g})"
+            ) from None
 
     def _format(self, var: Any, power: Any, times: str) -> str:
         out = ""
@@ -105,6 +227,16 @@ class IntPolynomial:
         )
 
 
+def _normal_term(t: float, k: Sequence[float], ex: tuple[int, ...]) -> bool:
+    """Whether a float monomial is what it should be: finite, and either normal or 0
+    because one of its variables is 0 (not because the product underflowed)."""
+    if not math.isfinite(t):
+        return False
+    if t == 0.0:
+        return any(v == 0.0 for v, e in zip(k, ex, strict=True) if e)
+    return abs(t) >= sys.float_info.min
+
+
 @dataclass(frozen=True)
 class SymbolicSeries:
     """b1..bN as exact polynomials in k1..km; ``series[n - 1]`` is b_n."""
@@ -128,7 +260,13 @@ class SymbolicSeries:
         return "\n".join(f"b_{{{n}}} = {b.latex()}" for n, b in enumerate(self.coefficients, 1))
 
     def __call__(self, k: Sequence[float]) -> NDArray[np.float64]:
-        return np.array([b(k) for b in self.coefficients])
+        out = []
+        for n, b in enumerate(self.coefficients, 1):
+            try:
+                out.append(b(k))
+            except ValueError as e:
+                raise ValueError(f"b{n}: {e}") from None
+        return np.array(out)
 
 
 def _partitions(n: int, largest: int) -> Iterator[list[int]]:
@@ -210,8 +348,19 @@ def series_convergence_radius(k: Sequence[float]) -> float:
     each one, nearest first, is checked by following that branch from 0 along the straight
     path to r'_c: the first one the branch runs into sets the radius. ``inf`` when ``k`` is
     all zeros.
+
+    Computed at unit scale (``_unit_exponent``) and scaled back exactly: for k1 alone it is
+    √(4 / (27 |k1|)) from |k1| = 5e-324 to 1.8e308, and every radius is a double (between
+    about 1e-155 and 1e162).
     """
-    p = _radial_poly(as_coeffs(k, "k"))
+    kk = as_coeffs(k, "k")
+    e = _unit_exponent(kk)
+    # Lengths in the unit 2^-e: k_i 2^(-2ie) there, and the radius 2^e times larger.
+    return math.ldexp(_unit_radius(_scaled(kk, e)), -e)
+
+
+def _unit_radius(k: Sequence[float]) -> float:
+    p = _radial_poly(k)
     if len(p) == 1:
         return math.inf
     # F'(r) in s: 1 + 3 k1 s + 5 k2 s² + …; scaled so the roots are O(1) for numpy.roots.

@@ -50,7 +50,17 @@ DEFAULT_PATH = Path("docs") / "studies.md"
 
 
 def compute(key: str) -> Any:
-    """The results of the study ``key`` (what its command computes)."""
+    """The results of the study ``key`` (what its command computes), with BLAS on one
+    thread throughout: every fit already runs so (``ld.fit``, ``ld.fit_inverse``,
+    ``ld.calibrate``), and this holds the rest of the study to it too, so that the tables
+    are the same bits whatever the thread count (docs/studies.md#cells-that-follow-the-platform)."""
+    from ..fit import one_blas_thread
+
+    with one_blas_thread():
+        return _compute(key)
+
+
+def _compute(key: str) -> Any:
     from . import drap, grompone, ma, ma_calibration, mallon
 
     if key == "mallon":

@@ -310,14 +310,20 @@ ROUNDOFF_PX = 1e-10
 #: The cells whose printed digit follows the platform, as (table, row, column, value):
 #: the row and column as the markdown labels them, the value "D̄" or "D∞". Least squares
 #: minimizes the sum of squares, so D̄ is what the fit settles and D∞ only comes with it:
-#: the rational fit of order 6 on the FOV distortion ends (converged, not capped) in a
-#: flat, ill-conditioned valley where the mean agrees between machines (1e-3) but the
-#: point along the valley, and with it the max, moves with the BLAS kernels and the SIMD
-#: path — 4e-3 on AVX-512 (the documented value), 5.7e-3 on AVX2 (a 2-core AMD EPYC), and
-#: 4.3e-3 … 5.7e-3 on the latter with the input perturbed by 1e-12 relative. The docs check
-#: (studies/docs.py) holds these cells to PLATFORM_FACTOR of the documented digit and
-#: every other character of the block exactly (docs/studies.md#cells-that-follow-the-platform).
-PLATFORM_CELLS: frozenset[tuple[int, str, str, str]] = frozenset({(2, "Ra 6°", "F3°", "D∞")})
+#: these rational fits end (converged, not capped) in a flat, ill-conditioned valley
+#: where the mean agrees between machines but the point along the valley, and with it the
+#: max, moves with the order of the sums in OpenBLAS's kernels, which OpenBLAS picks for
+#: the CPU. Measured on one 2-core AMD EPYC (AVX2), all else the same bits: Table 2's
+#: Ra 6° on F 3° has D∞ 5.7e-3 with the Haswell kernels OpenBLAS picks there, 4.3e-3 with
+#: its Sandybridge ones (OPENBLAS_CORETYPE) and 4e-3 on the AVX-512 machine that made the
+#: docs; Table 3's Ra 10° on D 2° has 7.7e-3 and 7.5e-3 (8e-3 and 7e-3 printed). The
+#: BLAS thread count and the Rust kernels' SIMD path (baseline, AVX2) change no bit. The
+#: docs check (studies/docs.py) holds these cells to PLATFORM_FACTOR of the documented
+#: digit and every other character of the block exactly
+#: (docs/studies.md#cells-that-follow-the-platform).
+PLATFORM_CELLS: frozenset[tuple[int, str, str, str]] = frozenset(
+    {(2, "Ra 6°", "F3°", "D∞"), (3, "Ra 10°", "D2°", "D∞")}
+)
 #: How far a platform-dependent cell may be from the documented value (either way).
 PLATFORM_FACTOR = 2.0
 
