@@ -32,13 +32,34 @@ def as_points(xy: Any, what: str = "xy") -> tuple[Points, tuple[int, ...]]:
             raise ValueError(f"{what}: expected numbers of shape (..., 2): {e}") from None
     if arr.ndim == 0 or arr.shape[-1] != 2:
         raise ValueError(f"{what}: expected shape (..., 2), got {arr.shape}")
-    return np.ascontiguousarray(arr.reshape(-1, 2)), arr.shape
+    flat = np.ascontiguousarray(arr.reshape(-1, 2))
+    if not flat.flags.aligned:
+        # The core reads the buffer as a Rust &[f64], which must be 8-byte aligned; NumPy
+        # keeps a C-contiguous array that is not (np.frombuffer at an odd offset, a field of
+        # a packed record array) as it is, so it is copied here, not refused.
+        flat = flat.copy()
+    return flat, arr.shape
+
+
+#: The element types :func:`as_coeffs` converts without NumPy (``bool`` is not among them:
+#: NumPy's path decides what a flag in a coefficient list means).
+_PLAIN = frozenset((float, int))
 
 
 def as_coeffs(values: Any, field: str) -> tuple[float, ...]:
     """A tuple of finite floats from a scalar list; the error names the field."""
     if values is None:
         return ()
+    if type(values) is tuple or type(values) is list:
+        # The common case, a short list of Python floats, checked without NumPy (which costs
+        # microseconds per call and a model has five such groups); anything else, and any
+        # non-finite value, takes the general path below and its message.
+        if not values:
+            return ()
+        if _PLAIN.issuperset(map(type, values)):
+            out = tuple(map(float, values))
+            if all(map(math.isfinite, out)):
+                return out
     try:
         arr = np.asarray(values, dtype=np.float64)
     except (TypeError, ValueError) as e:

@@ -44,6 +44,11 @@ def shift(dx: float, dy: float) -> Affine:
     return (1.0, 0.0, dx, 0.0, 1.0, dy)
 
 
+#: ``CoreModel.param_specs()`` by (family, direction, sorted layout), filled as models
+#: are made (a handful of layouts in any process).
+_PARAM_SPECS: dict[tuple[str, str, tuple[tuple[str, int], ...]], tuple[tuple[str, str], ...]] = {}
+
+
 def check_direction(direction: str) -> str:
     if direction not in DIRECTIONS:
         raise ValueError(f'direction must be "distortion" or "correction", got {direction!r}')
@@ -78,12 +83,19 @@ class Model:
     def _validate(self) -> None:
         # The core checks the layout; its message names the group at fault. The built
         # model is kept: every later call reuses it instead of rebuilding it.
+        spec = self._spec()
         try:
-            kernel = _core.CoreModel(*self._spec())
+            kernel = _core.CoreModel(*spec)
         except (ValueError, OverflowError) as e:
             raise ValueError(f"{type(self).__name__}: {e}") from None
         object.__setattr__(self, "_kernel", kernel)
-        object.__setattr__(self, "_param_specs", tuple(kernel.param_specs()))
+        # The names and units depend on the family, direction and layout only: asked of the
+        # core once per layout, not once per model (a file of many cameras makes many).
+        key = (spec[0], spec[1], tuple(sorted(spec[2].items())))
+        specs = _PARAM_SPECS.get(key)
+        if specs is None:
+            specs = _PARAM_SPECS[key] = tuple(kernel.param_specs())
+        object.__setattr__(self, "_param_specs", specs)
 
     def _core_model(self) -> Any:
         kernel = self.__dict__.get("_kernel")

@@ -84,6 +84,11 @@ class Brown(Model):
         check_direction(self.direction)
         self._validate()
 
+    def _spec(self) -> tuple[str, str, dict[str, int], list[float]]:
+        # ``params`` without its NumPy array: this runs for every Brown model made.
+        values = [*self.k, *self.denominator, *self.p, *self.s, *self.tilt]
+        return (self.registry_name, self.direction, self.layout(), values)
+
     @property
     def name(self) -> str:
         """The registry name, as ``RegistryModel.name``: ``ld.model(m.name, m.params) == m``."""

@@ -32,6 +32,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ._arrays import Points, as_points
+from ._camera_checks import CameraError, check_frame, check_size
 from ._model import Affine, Model, compose
 from .info import PointInfo
 from .pixels import Intrinsics, _to_normalized, _to_pixels
@@ -72,41 +73,41 @@ class Camera:
     source: Mapping[str, Any] | None = field(default=None, compare=False, repr=False)
 
     def __post_init__(self) -> None:
-        size = tuple(self.size) if isinstance(self.size, tuple | list | np.ndarray) else ()
-        if len(size) != 2 or not all(_is_int(v) and int(v) > 0 for v in size):
-            raise ValueError(f"Camera.size: expected (width, height) in pixels, got {self.size!r}")
-        object.__setattr__(self, "size", (int(size[0]), int(size[1])))
+        object.__setattr__(self, "size", check_size(self.size))
         for name in ("fx", "fy", "cx", "cy", "skew"):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int | float | np.floating):
-                raise ValueError(f"Camera.{name}: expected a number, got {v!r}")
+                raise CameraError(name, f"expected a number, got {v!r}")
             if not math.isfinite(v):
-                raise ValueError(f"Camera.{name}: expected a finite number, got {v!r}")
+                raise CameraError(name, f"expected a finite number, got {v!r}")
             object.__setattr__(self, name, float(v))
         for name in ("fx", "fy"):
-            if getattr(self, name) == 0.0:
-                raise ValueError(f"Camera.{name}: must be non-zero")
+            if getattr(self, name) <= 0.0:
+                raise CameraError(name, f"must be positive, got {getattr(self, name)!r}")
         if self.model is not None and not isinstance(self.model, Model):
-            raise ValueError(f"Camera.model: expected an lensdist model, got {self.model!r}")
+            raise CameraError("model", f"expected an lensdist model, got {self.model!r}")
         if self.units not in UNITS:
-            raise ValueError(f"Camera.units: expected one of {UNITS}, got {self.units!r}")
+            raise CameraError("units", f"expected one of {UNITS}, got {self.units!r}")
         if self.pixel_pitch_mm is not None:
             pp = tuple(float(v) for v in self.pixel_pitch_mm)
             if len(pp) != 2 or not all(math.isfinite(v) and v > 0 for v in pp):
-                raise ValueError(
-                    f"Camera.pixel_pitch_mm: expected two positive numbers, got "
-                    f"{self.pixel_pitch_mm!r}"
+                raise CameraError(
+                    "pixel_pitch_mm", f"expected two positive numbers, got {self.pixel_pitch_mm!r}"
                 )
             object.__setattr__(self, "pixel_pitch_mm", pp)
         if self.units == "mm" and self.pixel_pitch_mm is None:
-            raise ValueError('Camera: units "mm" need pixel_pitch_mm')
+            raise CameraError("pixel_pitch_mm", 'units "mm" need pixel_pitch_mm', full=False)
         if self.units == "scaled":
             u = self.unit_px
             if u is None or not (math.isfinite(u) and u > 0):
-                raise ValueError(f'Camera: units "scaled" need a positive unit_px, got {u!r}')
+                raise CameraError(
+                    "unit_px", f'units "scaled" need a positive unit_px, got {u!r}', full=False
+                )
             object.__setattr__(self, "unit_px", float(u))
         elif self.unit_px is not None:
-            raise ValueError(f'Camera.unit_px: only for units "scaled", not {self.units!r}')
+            raise CameraError("unit_px", f'only for units "scaled", not {self.units!r}')
+        # Last: what no camera can be, given all of the above (_camera_checks).
+        check_frame(self)
 
     # --- geometry ---------------------------------------------------------------------
 
@@ -414,12 +415,21 @@ def _compose(outer: Affine, inner: Affine) -> Affine:
     return c
 
 
-def _is_int(v: Any) -> bool:
-    if isinstance(v, bool):
-        return False
-    if isinstance(v, int | np.integer):
-        return True
-    return isinstance(v, float | np.floating) and float(v).is_integer()
+#: The fields ``__post_init__`` neither checks nor converts: a camera that differs from a
+#: checked one only in these is as valid as it.
+_UNCHECKED_FIELDS = frozenset(("name", "convention", "source"))
+
+
+def _renamed(camera: Camera, **changes: Any) -> Camera:
+    """``camera`` with other ``name`` / ``convention`` / ``source``, without running
+    ``__post_init__`` again: a reader of many cameras with the same intrinsics (COLMAP's
+    one camera per image) checks the first and gives the others its checked fields."""
+    if not _UNCHECKED_FIELDS.issuperset(changes):
+        raise ValueError(f"_renamed: {sorted(set(changes) - _UNCHECKED_FIELDS)} are checked")
+    out = object.__new__(Camera)
+    out.__dict__.update(camera.__dict__)
+    out.__dict__.update(changes)
+    return out
 
 
 def _affine(a: Affine, xy: Any, what: str) -> Points:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
@@ -23,6 +24,13 @@ class ModelInfo:
 
 
 def registry() -> dict[str, ModelInfo]:
+    return dict(_registry())
+
+
+@functools.cache
+def _registry() -> dict[str, ModelInfo]:
+    # The core's table is fixed for the process: built once, not once per model made (a
+    # reader of many cameras makes many).
     return {
         name: ModelInfo(name, summary, tuple(keys), direction)
         for name, summary, keys, direction in _core.models()
@@ -46,7 +54,7 @@ def model(
     14 coefficients in the core's order (k…, d…, p…, s…, τx, τy); other counts need
     ``layout``, and OpenCV's own order goes through ``ld.Brown.from_opencv``.
     """
-    info = registry().get(name)
+    info = _registry().get(name)
     if info is None:
         raise ValueError(f"unknown model {name!r}; the registered models are {list(registry())}")
     d = check_direction(direction or info.default_direction)

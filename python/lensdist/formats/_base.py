@@ -3,6 +3,7 @@ they raise."""
 
 from __future__ import annotations
 
+import re
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -22,6 +23,9 @@ Detector = Callable[[str, Path], bool]
 Representer = Callable[[Camera], Camera]
 
 
+_ONE_LINE = re.compile(r"\s*\n\s*")
+
+
 class FormatError(ValueError):
     """A file that cannot be read: the message names the file, the line when known, and
     the field."""
@@ -31,7 +35,9 @@ class FormatError(ValueError):
     ) -> None:
         where = str(path) + (f":{line}" if line is not None else "")
         what = f"{field}: " if field else ""
-        super().__init__(f"{where}: {what}{message}")
+        # One line, whatever a parser put in its message (PyYAML's second line "in
+        # <unicode string>, position 16"): every command prints an error as one line.
+        super().__init__(_ONE_LINE.sub(" ", f"{where}: {what}{message}").rstrip())
         self.path = str(path)
         self.field = field
         self.line = line

@@ -3,6 +3,8 @@ format table put to use."""
 
 from __future__ import annotations
 
+import os
+import stat
 import warnings
 from collections.abc import Mapping
 from dataclasses import dataclass
@@ -13,6 +15,12 @@ from xml.etree import ElementTree as ET
 import yaml
 
 from .._atomic import atomic_write
+from .._camera_checks import (
+    MAX_PRINCIPAL_OFFSET_PX,
+    MAX_SIZE_PX,
+    MAX_TERM,
+    CameraError,
+)
 from ..camera import Camera, Fidelity, fidelity
 from ..fit import check_criterion
 from . import get, table
@@ -22,8 +30,72 @@ from ._represent import FITTED, fit_criterion, shared_fits
 #: How much of a file detection looks at.
 SNIFF_BYTES = 65_536
 #: Camera files are small (Metashape's 94-sensor project: 300 kB; Lensfun's largest
-#: database file: 500 kB): anything larger is refused before it is parsed.
+#: database file: 500 kB; a COLMAP cameras.txt of 700k cameras: 32 MB): anything larger
+#: is refused before it is read, so that no file (nor /dev/zero) takes more memory than
+#: this and the parse of it. ``LENSDIST_MAX_FILE_BYTES`` (read at every read) sets another
+#: limit — docs/formats.md, "Limits".
 MAX_FILE_BYTES = 64 * 1024 * 1024
+#: The environment variable that overrides ``MAX_FILE_BYTES``: a whole number of bytes.
+MAX_FILE_BYTES_ENV = "LENSDIST_MAX_FILE_BYTES"
+
+#: docs/formats.md's last section (``python -m lensdist.formats.docs`` appends it), made
+#: from the bounds themselves so that the page cannot drift from them.
+LIMITS_DOC = f"""## Limits
+
+What no file and no camera may be, so that reading never hangs or takes the machine and
+never hands on a camera that no model can be evaluated on. `ld.Camera(...)`, every reader,
+`ld.convert` and every command refuse the same cameras with the same words: the constructor
+raises `ValueError` ("Camera.FIELD: …"), a reader a `FormatError` (a `ValueError`) that
+names the file, the line where it is known and the field, and `lensdist info` exits 2 with
+that one line. The bounds are named constants of `lensdist/_camera_checks.py` and
+`lensdist/formats/_io.py`.
+
+**Files.** Only a regular file is read: a folder, a FIFO, a device (`/dev/zero`) or a
+socket is refused by its kind before it is opened (opening a FIFO waits for a writer;
+reading `/dev/zero` never ends). A file larger than {MAX_FILE_BYTES:,} bytes (64 MiB) is
+refused before it is read, and no more than that plus one byte is ever read, so a file that
+grows meanwhile is refused too: camera files are small (Metashape's 94-sensor project is
+300 kB, Lensfun's largest database file 500 kB, a COLMAP `cameras.txt` of 700,000 cameras
+32 MB), and the limit bounds the memory any file can take. To read a larger file, set the
+environment variable `{MAX_FILE_BYTES_ENV}` to a whole number of bytes (it is read at every
+read), e.g. `{MAX_FILE_BYTES_ENV}=268435456 lensdist info cameras.txt`; a value that is not
+a positive whole number is an error naming the variable.
+
+**Parsers.** Every failure inside a reader is a `FormatError` naming the file: a parser's
+own exception (PyYAML's on a NUL or another control character, with the line it is on;
+XML's and JSON's, with their line), nesting past Python's recursion limit (1,000 levels of
+YAML flow or block collections, or of JSON) as "nested too deeply", and any slip of a
+reader on odd input (a `KeyError`, `TypeError`, `OverflowError` …) as "malformed … file".
+
+**Cameras.** R is the distance of the frame's farthest outer corner (pixel edges, −0.5 …
+W − 0.5) from the centre of distortion, in the model's units (`Camera.units`); a parameter
+in L⁻ⁿ (docs/models.md gives each parameter's unit) has the term |k|·Rⁿ there, a
+dimensionless one (an angle, Kannala–Brandt's kᵢ) the term |k|.
+
+* `size`: whole pixels, 1 … {MAX_SIZE_PX:,} (2²⁰) a side — over 70 times the width of
+  a 150 MP medium-format back, and it keeps W·H below 2⁴⁰, so pixel counts and grids of
+  any frame are exact in float64. 1e20 × 480, 2⁶³ × 2⁶³ or a width written as a 309-digit
+  integer are refused.
+* `fx`, `fy`, `cx`, `cy`, `skew`: finite; `fx`, `fy` > 0 — a focal length ≤ 0 collapses
+  or mirrors the image. A tool whose axis points the other way (PhotoModeler's y up) is
+  mapped by its reader, so no camera here needs a negative one.
+* The principal point: within {MAX_PRINCIPAL_OFFSET_PX:,.0f} px (2³⁰) of the frame's centre.
+  A tile of a large sensor or a shifted lens puts it outside the frame, but past 2³⁰ px
+  u − cx rounds pixel coordinates by more than 2.4e-7 px (cx = ±1e308 is refused).
+* R: its square a finite, normal float (1.5e-154 ≤ R ≤ 1.3e154) — every model and every
+  conversion computes r². fx = fy = 1e308 on a 4000 px frame puts the corner at 2.5e-305
+  (r² underflows to 0), fx = 1e-300 at 2e303 (r² overflows), fy = 5e-324 at infinity.
+* Rᵐ, for the highest power m of the radius the model takes: a finite, normal float (a
+  degree-40 polynomial in pixels, 2²⁹ px off centre, computes x⁴⁰ = inf over its frame).
+* Each term: at most {str(MAX_TERM).replace("e+", "e")}. Real lenses' terms there are of
+  order 1 (at most 2.3 over the 303 cameras of tests/data); past the bound the model's
+  value, its derivatives and their products near the corner (the inverse's residual norms
+  and Jacobian determinants) come near overflow. k1 = 1e300 on a normalized frame is
+  refused.
+
+The check is float arithmetic on the frame's four corners and the model's parameters (no
+evaluation of the model): a few µs a camera.
+"""
 
 
 @dataclass(frozen=True)
@@ -58,18 +130,78 @@ def _decode(data: bytes) -> str:
         return data.decode("latin-1")
 
 
-def _bytes(path: Path) -> bytes:
+def max_file_bytes() -> int:
+    """The largest camera file read: ``LENSDIST_MAX_FILE_BYTES`` when set, else
+    ``MAX_FILE_BYTES``."""
+    raw = os.environ.get(MAX_FILE_BYTES_ENV, "").strip()
+    if not raw:
+        return MAX_FILE_BYTES
     try:
-        size = path.stat().st_size
-        if size > MAX_FILE_BYTES:
-            raise FormatError(path, f"{size} bytes is too large for a camera file")
-        return path.read_bytes()
+        n = int(raw.replace("_", ""))
+    except ValueError:
+        n = 0
+    if n < 1:
+        raise ValueError(
+            f"{MAX_FILE_BYTES_ENV}={raw!r}: expected a whole number of bytes, at least 1 "
+            f"(the default is {MAX_FILE_BYTES})"
+        )
+    return n
+
+
+def _bytes(path: Path) -> bytes:
+    """The file's bytes: a regular file of at most :func:`max_file_bytes`, told before
+    anything is read (a FIFO, a device or a folder is refused by its kind, never read)."""
+    limit = max_file_bytes()
+    try:
+        st = path.stat()
+        if stat.S_ISDIR(st.st_mode):
+            raise FormatError(path, "is a directory, not a camera file")
+        if not stat.S_ISREG(st.st_mode):
+            raise FormatError(path, f"is {_kind(st.st_mode)}, not a regular camera file")
+        if st.st_size > limit:
+            raise FormatError(path, _too_large(st.st_size, limit))
+        # Non-blocking, and checked again once open: a path swapped for a FIFO after the
+        # stat neither blocks the open nor gets read.
+        fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_BINARY", 0))
+        with os.fdopen(fd, "rb") as fh:
+            mode = os.fstat(fh.fileno()).st_mode
+            if not stat.S_ISREG(mode):
+                raise FormatError(path, f"is {_kind(mode)}, not a regular camera file")
+            # One byte past the limit: a file that grew since the stat is still bounded.
+            data = fh.read(limit + 1)
     except FormatError:
         raise
     except IsADirectoryError:
         raise FormatError(path, "is a directory, not a camera file") from None
     except OSError as e:
         raise FormatError(path, e.strerror or str(e)) from None
+    if len(data) > limit:
+        raise FormatError(path, _too_large(len(data), limit, grew=True))
+    return data
+
+
+def _kind(mode: int) -> str:
+    for test, what in (
+        (stat.S_ISFIFO, "a FIFO (named pipe)"),
+        (stat.S_ISCHR, "a character device"),
+        (stat.S_ISBLK, "a block device"),
+        (stat.S_ISSOCK, "a socket"),
+    ):
+        if test(mode):
+            return what
+    return "not a regular file"
+
+
+def _too_large(size: int, limit: int, grew: bool = False) -> str:
+    if grew:
+        return (
+            f"grew past {limit} bytes while being read, more than a camera file's limit "
+            f"({MAX_FILE_BYTES_ENV} sets another)"
+        )
+    return (
+        f"{size} bytes is more than a camera file's {limit} bytes ({MAX_FILE_BYTES_ENV} sets "
+        "another limit)"
+    )
 
 
 def detect(path: str | Path, text: str | None = None) -> Format:
@@ -104,16 +236,6 @@ def detect(path: str | Path, text: str | None = None) -> Format:
     )
 
 
-#: What a reader raises on a file that is not its own (read_all_as names the same), plus
-#: the parsers' own errors (a PNG given as a camera file fails in PyYAML's reader with a
-#: ``yaml.ReaderError``, which is no ValueError): a trial read only decides a message, so
-#: every such failure means "this reader does not take it".
-_NOT_MINE: tuple[type[BaseException], ...] = (
-    ValueError, KeyError, TypeError, IndexError, AttributeError, RecursionError,
-    yaml.YAMLError, UnicodeError, ET.ParseError,
-)  # fmt: skip
-
-
 def _formats_that_read(text: str, path: Path, among: list[Format] | None = None) -> list[str]:
     """The text formats (of ``among``; default all) whose reader returns a camera from
     ``text``: the only case in which telling the user to name a format is true."""
@@ -124,8 +246,10 @@ def _formats_that_read(text: str, path: Path, among: list[Format] | None = None)
         try:
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore")  # a trial read: its notes are not the user's
-                cams = f.read(text, path)
-        except _NOT_MINE:
+                cams = _run_reader(f, text, path, None)
+        except FormatError:
+            # What the reader boundary turns every failure into: a trial read only decides
+            # a message, so any failure means "this reader does not take it".
             continue
         if cams:
             out.append(f.name)
@@ -154,19 +278,64 @@ def read_all_as(
     if f.binary:
         text = data.decode("latin-1")  # one character per byte
     size = None if image_size is None else _image_size(image_size)
-    try:
-        if size is not None and f.sized_read is not None:
-            cams = f.sized_read(text, p, size)
-        else:
-            cams = f.read(text, p)
-    except FormatError:
-        raise
-    except (ValueError, KeyError, TypeError, IndexError, AttributeError) as e:
-        # A reader's unexpected failure still names the file.
-        raise FormatError(p, f"malformed {f.tool} file ({type(e).__name__}: {e})") from None
+    cams = _run_reader(f, text, p, size)
     if not cams:
         raise FormatError(p, f"no camera in this {f.tool} file")
     return f, cams
+
+
+def _run_reader(
+    f: Format, text: str, path: Path, size: tuple[int, int] | None
+) -> dict[str, Camera]:
+    """``f``'s cameras of ``text``: the one boundary where every failure of a reader — a
+    camera ``ld.Camera`` refuses, a parser's own exception (PyYAML's ``ReaderError`` on a
+    NUL, ``ET.ParseError``, ``UnicodeError``), a ``RecursionError`` from deep nesting, a
+    reader's own slip on odd input (``KeyError``, ``TypeError``, ``OverflowError`` …) —
+    becomes a :class:`FormatError` naming the file (and the line and field where known)."""
+    try:
+        if size is not None and f.sized_read is not None:
+            return f.sized_read(text, path, size)
+        assert f.read is not None
+        return f.read(text, path)
+    except FormatError:
+        raise
+    except CameraError as e:
+        # The constructor's words after the file's name: "cam.yml: Camera.fx: …".
+        raise FormatError(path, e.reason, field=f"Camera.{e.field}") from None
+    except RecursionError:
+        # Raised deep in a recursive parser; here the stack has unwound.
+        raise FormatError(
+            path, f"nested too deeply to read as {f.tool} (past Python's recursion limit)"
+        ) from None
+    except yaml.reader.ReaderError as e:
+        # Its position counts in the text the reader gave PyYAML (maybe less a header):
+        # the line is where that character first is in the file.
+        c = e.character if isinstance(e.character, int) else None
+        at = text.find(chr(c)) if c is not None else -1
+        raise FormatError(
+            path,
+            f"not valid YAML: character #x{c or 0:04x} (NUL or another control character) "
+            "is not allowed in YAML",
+            line=text.count("\n", 0, at) + 1 if at >= 0 else None,
+        ) from None
+    except (MemoryError, Warning):
+        raise  # not the file's fault; a warning turned error by the caller's filter
+    except Exception as e:
+        # A reader's unexpected failure still names the file.
+        raise FormatError(
+            path, f"malformed {f.tool} file ({type(e).__name__}: {e})", line=_line(e, text)
+        ) from None
+
+
+def _line(e: Exception, text: str) -> int | None:
+    """The 1-based line a parser's exception points at, when it says."""
+    mark = getattr(e, "problem_mark", None) or getattr(e, "context_mark", None)
+    if mark is not None and isinstance(getattr(mark, "line", None), int):
+        return int(mark.line) + 1  # PyYAML's marks count from 0
+    if isinstance(e, ET.ParseError) and isinstance(getattr(e, "position", None), tuple):
+        return int(e.position[0])
+    lineno = getattr(e, "lineno", None)  # json.JSONDecodeError
+    return lineno if isinstance(lineno, int) and lineno > 0 else None
 
 
 def _image_size(v: Any) -> tuple[int, int]:

@@ -137,10 +137,11 @@ import numpy as np
 
 from .._model import Model
 from ..brown import Brown
-from ..camera import Camera
+from ..camera import Camera, _renamed
 from ..zoo import model as build_model
 from ..zoo import registry
 from ._base import Format, FormatError, NotRepresentable
+from ._gc import without_gc
 from ._represent import fit_best
 
 CONVENTION = "colmap"
@@ -229,6 +230,11 @@ _LINE = re.compile(r"\s*\d+\s+([A-Z_]+)\s+\d+\s+\d+(?:\s+\S+)*\s*")
 #: COLMAP's camera_t is uint32 (``util/types.h``), in cameras.txt and cameras.bin alike;
 #: 0 is a legal id (pycolmap reads it) — only uint32's maximum is COLMAP's invalid id.
 MAX_ID = 2**32 - 1
+#: The most distinct rows (and distortion models) a reader keeps to share among cameras:
+#: a project with one camera per image repeats a few intrinsics many times, and the first
+#: thousands of distinct rows are all a file of such repeats has; past them each camera is
+#: made on its own, and the memory of the cache stays bounded.
+MAX_SHARED = 4096
 
 
 # --- COLMAP values ↔ ld.Camera ------------------------------------------------------------
@@ -276,10 +282,16 @@ def distortion_model(name: str, extra: Sequence[float]) -> Model | None:
 
 
 def camera_from_colmap(
-    name: str, size: tuple[int, int], params: Sequence[float], camera_name: str = ""
+    name: str,
+    size: tuple[int, int],
+    params: Sequence[float],
+    camera_name: str = "",
+    source: Mapping[str, Any] | None = None,
+    models: dict[tuple[Any, ...], Model | None] | None = None,
 ) -> Camera:
     """The :class:`~lensdist.Camera` of COLMAP model ``name`` with ``params`` in COLMAP's
-    order and origin (cx, cy from the corner of the first pixel)."""
+    order and origin (cx, cy from the corner of the first pixel). ``models``, a reader's
+    cache, shares one (frozen) distortion model among the cameras with the same terms."""
     cm = MODELS.get(name)
     if cm is None:
         raise ValueError(f"unknown COLMAP camera model {name!r}; the models are {list(MODELS)}")
@@ -288,7 +300,16 @@ def camera_from_colmap(
             f"{name} takes {len(cm.params)} parameters ({', '.join(cm.params)}), got {len(params)}"
         )
     p = [float(v) for v in params]
-    model = distortion_model(name, p[cm.n_pinhole :])
+    if models is None:
+        model = distortion_model(name, p[cm.n_pinhole :])
+    else:
+        key = (name, *p[cm.n_pinhole :])
+        if key in models:
+            model = models[key]
+        else:
+            model = distortion_model(name, p[cm.n_pinhole :])
+            if len(models) < MAX_SHARED:
+                models[key] = model
     if cm.single_focal:
         fx = fy = p[0]
         cx, cy = p[1], p[2]
@@ -304,6 +325,7 @@ def camera_from_colmap(
         units="normalized",
         name=camera_name,
         convention=CONVENTION,
+        source=source,
     )
 
 
@@ -390,6 +412,8 @@ def _source_params(camera: Camera) -> tuple[str, list[str]] | None:
     """The file's own model name and tokens when ``camera`` is still what they give."""
     src = camera.source or {}
     name, tokens, size = src.get("colmap_model"), src.get("colmap_params"), src.get("size")
+    if isinstance(tokens, str):
+        tokens = tokens.split()  # as the readers keep them (see read_cameras_text)
     if not isinstance(name, str) or not isinstance(tokens, list | tuple) or size != camera.size:
         return None
     try:
@@ -446,14 +470,28 @@ def _count(token: str, path: Path, field: str, line: int) -> int:
     return int(token)
 
 
+@without_gc
 def read_cameras_text(text: str, path: Path) -> dict[str, Camera]:
     """Every camera of a COLMAP ``cameras.txt``, named by id."""
     out: dict[str, Camera] = {}
-    lines: dict[str, int] = {}
+    # The text after the id → the camera checked for it, and the models made.
+    made: dict[str, Camera] = {}
+    models: dict[tuple[Any, ...], Model | None] = {}
     for i, raw in enumerate(text.splitlines(), 1):
         line = raw.strip()
-        if not line or line.startswith("#"):
+        if not line or line[0] == "#":
             continue
+        # The text after the id, as read for a camera before: that camera's checked fields
+        # (only the id is new), without splitting the line into its tokens.
+        head = line.split(None, 1)
+        cam = made.get(head[1]) if len(head) == 2 and head[0].isdecimal() else None
+        if cam is not None:
+            key = str(int(head[0]))
+            if int(head[0]) > MAX_ID or key in out:
+                pass  # read in full below, which names the error
+            else:
+                out[key] = _renamed(cam, name=key)
+                continue
         tok = line.split()
         if len(tok) < 4:
             raise FormatError(
@@ -462,18 +500,22 @@ def read_cameras_text(text: str, path: Path) -> dict[str, Camera]:
                 field="camera",
                 line=i,
             )
-        cid = _count(tok[0], path, "CAMERA_ID", i)
+        cid_t, name, w_t, h_t = tok[:4]
+        params = tok[4:]
+        # str.isdecimal is _INT's \d+ (Unicode's Nd digits), without a regex per token.
+        if not cid_t.isdecimal():
+            _count(cid_t, path, "CAMERA_ID", i)
+        cid = int(cid_t)
         if cid > MAX_ID:
             raise FormatError(path, f"camera id {cid} is out of range", field="CAMERA_ID", line=i)
         key = str(cid)
         if key in out:
             raise FormatError(
                 path,
-                f"camera {key} is defined twice (line {lines[key]})",
+                f"camera {key} is defined twice (line {_first_line(text, key)})",
                 field="CAMERA_ID",
                 line=i,
             )
-        name = tok[1]
         cm = MODELS.get(name)
         if cm is None:
             raise FormatError(
@@ -482,9 +524,10 @@ def read_cameras_text(text: str, path: Path) -> dict[str, Camera]:
                 field="MODEL",
                 line=i,
             )
-        w = _count(tok[2], path, "WIDTH", i)
-        h = _count(tok[3], path, "HEIGHT", i)
-        params = tok[4:]
+        if not (w_t.isdecimal() and h_t.isdecimal()):
+            _count(w_t, path, "WIDTH", i)
+            _count(h_t, path, "HEIGHT", i)
+        w, h = int(w_t), int(h_t)
         if len(params) != len(cm.params):
             raise FormatError(
                 path,
@@ -496,15 +539,27 @@ def read_cameras_text(text: str, path: Path) -> dict[str, Camera]:
         values = [
             _number(t, path, f"{name} {p}", i) for t, p in zip(params, cm.params, strict=True)
         ]
+        # The file's tokens as one string: a list of them took 600 bytes a camera, a third
+        # of what 700,000 cameras of their own need.
+        source = {"colmap_model": name, "colmap_params": " ".join(params), "size": (w, h)}
         try:
-            cam = camera_from_colmap(name, (w, h), values, key)
+            cam = camera_from_colmap(name, (w, h), values, key, source, models)
         except ValueError as e:
             raise FormatError(path, str(e), field=f"camera {key}", line=i) from None
-        out[key] = replace(
-            cam, source={"colmap_model": name, "colmap_params": list(params), "size": (w, h)}
-        )
-        lines[key] = i
+        if len(made) < MAX_SHARED and len(head) == 2:
+            made[head[1]] = cam
+        out[key] = cam
     return out
+
+
+def _first_line(text: str, key: str) -> int:
+    """The line that first defines camera ``key`` (for the error on its second): found
+    again on that error instead of kept for every camera."""
+    for i, raw in enumerate(text.splitlines(), 1):
+        tok = raw.split(None, 1)
+        if tok and tok[0].isdecimal() and str(int(tok[0])) == key:
+            return i
+    raise AssertionError(f"camera {key} was read from no line")
 
 
 def write_cameras_text(cameras: Mapping[str, Camera]) -> str:
@@ -533,29 +588,39 @@ def _detect_text(head: str, path: Path) -> bool:
 # --- cameras.bin ----------------------------------------------------------------------------
 
 
+_BIN_HEAD = struct.Struct("<IiQQ")
+#: A model id's parameters as float64 in cameras.bin, by the number of them.
+_BIN_PARAMS = {n: struct.Struct("<" + "d" * n) for n in {len(m.params) for m in MODELS.values()}}
+
+
+@without_gc
 def read_cameras_binary(text: str, path: Path) -> dict[str, Camera]:
     """Every camera of a COLMAP ``cameras.bin`` (``text``: its bytes as latin-1)."""
     data = text.encode("latin-1")
+    size = len(data)
     at = 0
 
-    def take(fmt: str, what: str) -> tuple[Any, ...]:
-        nonlocal at
-        n = struct.calcsize(fmt)
-        if at + n > len(data):
-            raise FormatError(
-                path, f"truncated at byte {at} (needs {n} more bytes for {what})", field=what
-            )
-        vals = struct.unpack_from(fmt, data, at)
-        at += n
-        return vals
+    def short(n: int, what: str) -> FormatError:
+        return FormatError(
+            path, f"truncated at byte {at} (needs {n} more bytes for {what})", field=what
+        )
 
-    (count,) = take("<Q", "number of cameras")
+    if size < 8:
+        raise short(8, "number of cameras")
+    (count,) = struct.unpack_from("<Q", data, 0)
+    at = 8
     # Each camera takes at least 24 bytes: a count past that is a corrupt file, not a loop.
-    if count * 24 > len(data):
-        raise FormatError(path, f"claims {count} cameras in {len(data)} bytes", field="count")
+    if count * 24 > size:
+        raise FormatError(path, f"claims {count} cameras in {size} bytes", field="count")
     out: dict[str, Camera] = {}
+    # The bytes of (model id, width, height, parameters) → the camera checked for them.
+    made: dict[bytes, Camera] = {}
+    models: dict[tuple[Any, ...], Model | None] = {}
+    head, isfinite = _BIN_HEAD, math.isfinite
     for i in range(count):
-        cid, mid, w, h = take("<IiQQ", f"camera {i + 1}")
+        if at + head.size > size:
+            raise short(head.size, f"camera {i + 1}")
+        cid, mid, w, h = head.unpack_from(data, at)
         cm = MODELS_BY_ID.get(mid)
         key = str(cid)
         if cm is None:
@@ -564,25 +629,38 @@ def read_cameras_binary(text: str, path: Path) -> dict[str, Camera]:
                 f"unknown model id {mid}; COLMAP's are 0..{max(MODELS_BY_ID)}",
                 field=f"camera {key} model_id",
             )
-        values = list(take("<" + "d" * len(cm.params), f"camera {key} params"))
+        start = at + 4
+        at += head.size
+        fmt = _BIN_PARAMS[len(cm.params)]
+        if at + fmt.size > size:
+            raise short(fmt.size, f"camera {key} params")
+        end = at + fmt.size
         if key in out:
             raise FormatError(path, f"camera {key} is defined twice", field="camera_id")
-        if not all(math.isfinite(v) for v in values):
+        shared = data[start:end]
+        cam = made.get(shared)
+        if cam is not None:
+            out[key] = _renamed(cam, name=key)
+            at = end
+            continue
+        values = list(fmt.unpack_from(data, at))
+        at = end
+        if not all(map(isfinite, values)):
             raise FormatError(path, f"non-finite parameter {values}", field=f"camera {key} params")
+        source = {
+            "colmap_model": cm.name,
+            "colmap_params": " ".join(map(repr, values)),
+            "size": (w, h),
+        }
         try:
-            cam = camera_from_colmap(cm.name, (w, h), values, key)
+            cam = camera_from_colmap(cm.name, (w, h), values, key, source, models)
         except ValueError as e:
             raise FormatError(path, str(e), field=f"camera {key}") from None
-        out[key] = replace(
-            cam,
-            source={
-                "colmap_model": cm.name,
-                "colmap_params": [repr(v) for v in values],
-                "size": (w, h),
-            },
-        )
-    if at != len(data):
-        raise FormatError(path, f"{len(data) - at} bytes after the last camera", field="end")
+        if len(made) < MAX_SHARED:
+            made[shared] = cam
+        out[key] = cam
+    if at != size:
+        raise FormatError(path, f"{size - at} bytes after the last camera", field="end")
     return out
 
 

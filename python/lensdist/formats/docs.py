@@ -61,6 +61,9 @@ def render() -> str:
         names = ", ".join(f"`{f.name}`" for f in m.FORMATS)
         doc = inspect.cleandoc(m.__doc__ or "")
         parts += [f"## {mod} ({names})" if names else f"## {mod}", "", doc, ""]
+    from ._io import LIMITS_DOC  # the bounds every reader applies, from their constants
+
+    parts += [LIMITS_DOC.rstrip(), ""]
     return "\n".join(parts).rstrip() + "\n"
 
 

@@ -175,6 +175,7 @@ import numpy as np
 from ..camera import Camera
 from ..zoo import model as build_model
 from ._base import Format, FormatError, NotRepresentable
+from ._gc import without_gc
 from ._represent import _CRITERION, FIT_POINTS, _Fit, _lsq, _start, shared_fit
 
 #: The 35 mm frame's diagonal (Lensfun's `hypot (36.0, 24.0)`): what crop factors divide.
@@ -603,20 +604,29 @@ def _lens_name(maker: str, model: str) -> str:
     return f"{maker} {model}"
 
 
+@without_gc
 def _read(text: str, path: Path, size: tuple[int, int] | None = None) -> dict[str, Camera]:
     version, lenses, cameras = _parse_all(text, path)
     _no_distortion_at_all(_Db([(path, x) for x in lenses], [(path, c) for c in cameras]), path)
     out: dict[str, Camera] = {}
+    # The last "#k" given to each "NAME @ F mm": names are only added, so every "#j" below
+    # it is taken and the search for the next free one starts past it (a file repeating
+    # one lens n times took n²/2 lookups).
+    last_k: dict[str, int] = {}
     for lens in lenses:
         base = _lens_name(lens.maker, lens.model)
         for e in lens.entries:
             name = f"{base} @ {e.focal_text.strip()} mm"
             if name in out:
                 name += f" (cropfactor {e.crop_text.strip()})"
-            k = 2
-            while name in out:
-                name = f"{base} @ {e.focal_text.strip()} mm #{k}"
-                k += 1
+            if name in out:
+                stem = f"{base} @ {e.focal_text.strip()} mm"
+                k = last_k.get(stem, 1) + 1
+                name = f"{stem} #{k}"
+                while name in out:
+                    k += 1
+                    name = f"{stem} #{k}"
+                last_k[stem] = k
             source = {
                 "version": version,
                 "maker": lens.maker,

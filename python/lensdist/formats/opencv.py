@@ -92,6 +92,7 @@ from ..brown import OPENCV_LENGTHS, Brown
 from ..camera import Camera
 from ..zoo import model as build_model
 from ._base import Format, FormatError, NotRepresentable
+from ._gc import without_gc
 from ._represent import FITTED, exactly, fit_camera
 
 # --- parsed values that remember where they came from ---------------------------------
@@ -154,12 +155,15 @@ class _Loader(yaml.BaseLoader):
 _YAML_HEADER = re.compile(r"\A(\ufeff)?%YAML[: ]?\s*1\.\d+[^\n]*")
 
 
+@without_gc
 def load_yaml(text: str, path: Path) -> Any:
     """The YAML document of ``text`` as :class:`Map` / :class:`Seq` / :class:`Str` — every
     scalar kept as its text (PyYAML's own typing reads ``1e-5`` as a string and ``0.`` as
     a float; here nothing is typed until a field asks for a number). OpenCV's
     ``%YAML:1.0`` header (not valid YAML) is blanked first, keeping the line numbers."""
     text = _YAML_HEADER.sub("", text, count=1)
+    if _CParser is not None:
+        return _load_events(text, path)
     loader = _Loader(text)
     try:
         node = loader.get_single_node()
@@ -174,6 +178,136 @@ def load_yaml(text: str, path: Path) -> Any:
     if node is None:
         raise FormatError(path, "empty file")
     return _walk(node, path, 0)
+
+
+#: libyaml's parser, where PyYAML has it: its events are built into the tree here, in one
+#: pass without recursion. Its own composer (CParser.get_single_node) recurses in C without
+#: a limit and crashes the interpreter on a file of 100,000 nested "[", and PyYAML's
+#: Python parser reads ~0.2 MB/s (a 60 MB file in minutes).
+_CParser: Any = getattr(yaml, "CBaseLoader", None) if yaml.__with_libyaml__ else None
+_NODE_EVENTS = (yaml.ScalarEvent, yaml.SequenceStartEvent, yaml.MappingStartEvent)
+
+
+def _yaml_errors(path: Path, run: Callable[[], Any]) -> Any:
+    try:
+        return run()
+    except yaml.MarkedYAMLError as e:
+        mark = e.problem_mark or e.context_mark
+        line = mark.line + 1 if mark is not None else None
+        raise FormatError(path, f"not valid YAML: {e.problem or e}", line=line) from None
+    except yaml.YAMLError as e:
+        raise FormatError(path, f"not valid YAML: {e}") from None
+
+
+def _load_events(text: str, path: Path) -> Any:
+    """What ``_Loader`` + :func:`_walk` give, from libyaml's events: the same tree, lines,
+    tags and errors — a YAML error anywhere in the stream (an alias, a duplicate anchor, a
+    second document) before the first of the walk's (a depth past ``MAX_DEPTH``, a key
+    that is not a scalar), as there the whole stream is composed before the walk."""
+    parser = _CParser(text)
+    try:
+        return _yaml_errors(path, lambda: _compose_events(parser, path))
+    finally:
+        parser.dispose()
+
+
+def _compose_events(parser: Any, path: Path) -> Any:
+    get = parser.get_event
+    scalar, seq_start = yaml.ScalarEvent, yaml.SequenceStartEvent
+    ends = (yaml.SequenceEndEvent, yaml.MappingEndEvent)
+    anchors: dict[str, Any] = {}
+
+    def node_start(ev: Any) -> None:
+        # PyYAML's composer: no alias, no anchor twice.
+        mark: Any = ev.start_mark  # libyaml's Mark, which PyYAML's stubs do not name
+        if type(ev) is yaml.AliasEvent:
+            raise yaml.MarkedYAMLError(
+                None, None, "YAML aliases are not allowed in a camera file", mark
+            )
+        a = ev.anchor
+        if a is not None:
+            if a in anchors:
+                raise yaml.composer.ComposerError(
+                    f"found duplicate anchor {a!r}; first occurrence",
+                    anchors[a],
+                    "second occurrence",
+                    ev.start_mark,
+                )
+            anchors[a] = ev.start_mark
+
+    get()  # StreamStartEvent
+    if type(parser.peek_event()) is yaml.StreamEndEvent:
+        raise FormatError(path, "empty file")
+    get()  # DocumentStartEvent
+    error: FormatError | None = None
+    # Open collections: [the Map or Seq, is a Map, its pending key, that key's line].
+    stack: list[list[Any]] = []
+    root: Any = None
+    root_mark: Any = None
+    while True:
+        ev = get()
+        t = type(ev)
+        if t in ends:
+            value = stack.pop()[0]
+        else:
+            node_start(ev)
+            line = ev.start_mark.line + 1
+            if root_mark is None:
+                root_mark = ev.start_mark
+            top = stack[-1] if stack else None
+            if top is not None and top[1] and top[2] is None:
+                if t is not scalar:
+                    error = FormatError(path, "a key that is not a plain name", line=line)
+                    break
+                top[2], top[3] = ev.value, line
+                continue
+            if len(stack) > MAX_DEPTH:
+                error = FormatError(path, "nested too deeply for a camera file", line=line)
+                break
+            if t is scalar:
+                value = _str(ev.value, line)
+            elif t is seq_start:
+                seq = Seq()
+                seq.line = line
+                stack.append([seq, False, None, None])
+                continue
+            else:
+                m = Map()
+                m.line = line
+                tag = ev.tag
+                if tag is None or tag == "!":
+                    tag = "tag:yaml.org,2002:map"
+                m.tag = tag.rsplit(":", 1)[-1] if tag.startswith("tag:yaml.org,2002:") else tag
+                stack.append([m, True, None, None])
+                continue
+        if not stack:
+            root = value
+            break
+        top = stack[-1]
+        if top[1]:
+            top[0][top[2]] = value
+            top[0].key_lines[top[2]] = top[3]
+            top[2] = None
+        else:
+            top[0].append(value)
+    # The rest of the stream: its YAML errors come first, as they do in PyYAML's composer.
+    while True:
+        ev = get()
+        t = type(ev)
+        if t is yaml.StreamEndEvent:
+            break
+        if t is yaml.DocumentStartEvent:
+            raise yaml.composer.ComposerError(
+                "expected a single document in the stream",
+                root_mark,
+                "but found another document",
+                ev.start_mark,
+            )
+        if t in _NODE_EVENTS or t is yaml.AliasEvent:
+            node_start(ev)
+    if error is not None:
+        raise error
+    return root
 
 
 def _walk(node: Any, path: Path, depth: int) -> Any:
@@ -545,6 +679,14 @@ STYLES = (
     ("KD", "K", "D", "image_width", "image_height"),
 )
 _INDEXED = re.compile(r"([MK])(\d+)")
+#: The keys a camera is read from (with a camera's index where there are several); the
+#: file's other keys (board, nframes, per-view errors, extrinsics, a stereo pair's R, T)
+#: are no camera's: kept as ``source["extras"]`` (formats/_extras.py), not written back.
+CAMERA_KEYS = re.compile(
+    r"(camera_matrix|Camera_Matrix|distortion_coefficients|Distortion_Coefficients|[MKD]\d*"
+    r"|image_[wW]idth|image_[hH]eight|image_size|imageSize|camera_name|fisheye_model"
+    r"|distortion_model|model)\d*"
+)
 FISHEYE_NAMES = ("fisheye", "equidistant", "kannala_brandt", "kannala-brandt")
 PINHOLE_NAMES = ("pinhole", "plumb_bob", "radtan", "rational_polynomial", "brown", "opencv")
 
@@ -644,13 +786,30 @@ def _camera(
                 "style": style,
                 "n_coeffs": n_coeffs,
                 "size_estimated": estimated,
-                "fisheye_key": any(k.startswith("fisheye_model") for k in root),
+                "fisheye_key": _root_facts(root)[0],
+                "extras": _root_facts(root)[1],
             },
         )
     except ValueError as e:
         raise FormatError(path, str(e), field=mkey, line=line_of(root, mkey)) from None
 
 
+def _root_facts(root: Map) -> tuple[bool, dict[str, Any]]:
+    """(whether a key names a fisheye model, the keys no camera is read from): the same for
+    every camera of the file, so found once per file — a file of n indexed cameras has ~4n
+    keys, and a scan per camera made reading it quadratic. The dict is shared by the
+    cameras, read-only like the rest of ``source``."""
+    facts: tuple[bool, dict[str, Any]] | None = root.__dict__.get("_camera_facts")
+    if facts is None:
+        facts = (
+            any(k.startswith("fisheye_model") for k in root),
+            {k: v for k, v in root.items() if not CAMERA_KEYS.fullmatch(k)},
+        )
+        root.__dict__["_camera_facts"] = facts
+    return facts
+
+
+@without_gc
 def cameras_from_storage(
     root: Map, path: Path, fmt_name: str, image_size: tuple[int, int] | None = None
 ) -> dict[str, Camera]:
