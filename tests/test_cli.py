@@ -82,7 +82,6 @@ def test_points_past_the_fold_are_nan_and_strict_exits_3(tmp_path, capsys):
     [
         ("x,y\n1,2\n3,oops\n", r"p\.csv:3: not a number in '3', 'oops'"),
         ("x,y\n1\n", r"p\.csv:2: expected at least 2 columns"),
-        ("x,y\n", r"p\.csv: no points"),
     ],
 )
 def test_malformed_csv_names_file_and_line(tmp_path, capsys, content, message):

@@ -127,6 +127,7 @@ def test_lost_task_is_a_failed_image(monkeypatch):
 
 def test_without_dask_the_error_says_what_to_install(tmp_path, monkeypatch, capsys):
     monkeypatch.setitem(sys.modules, "distributed", None)  # import distributed → ImportError
+    (tmp_path / "a.png").write_bytes(b"")  # an input that is there (a missing one is refused)
     with pytest.raises(ImportError, match="lensdist\\[dask\\]"):
         ld.undistort_images([tmp_path / "a.png"], CAM, tmp_path / "out", client=object())
     args = ["undistort-images", "x.yml", "a.png", "-o", str(tmp_path)]

@@ -14,6 +14,16 @@ rename, and a candidate whose lock cannot be taken is left alone, so two process
 one target never remove each other's file. (Without ``fcntl``, on Windows, a file another
 process has open cannot be removed anyway; the removal is tried and a refusal ignored. On
 a file system without ``flock``, nothing is removed.)
+
+**Which file is written.** The output path itself: a symbolic link there is replaced by
+the new file, its target left byte for byte as it was (writing through a link could
+overwrite a file anywhere, an input included). Only what cannot be replaced is written in
+place: a device, a FIFO or a socket (``/dev/null``, a named pipe), and the links to a
+process's open files (``/dev/stdout``, ``/dev/fd/N``, ``/proc/self/fd/N``: their target
+is whatever the shell connected, a terminal, a pipe or a file). :func:`refuse_same_file`
+is the one check every command that writes makes before it reads anything: an output
+that is the same file as an input (``os.path.samefile``: through links, ``./``, absolute
+paths) or as another output is refused.
 """
 
 from __future__ import annotations
@@ -24,7 +34,7 @@ import stat
 import tempfile
 import threading
 import time
-from collections.abc import Iterator
+from collections.abc import Iterable, Iterator
 from contextlib import contextmanager, suppress
 from typing import IO, Any
 
@@ -43,6 +53,13 @@ LISTING_SECONDS = 10.0
 #: How often a new temporary file is made when a cleaner in another process removed the
 #: previous one between its creation and its lock (a window of microseconds).
 CREATE_TRIES = 5
+#: The folders of a process's open files (``/proc/PID/fd``, ``/proc/PID/task/TID/fd``,
+#: as ``/proc/self`` and ``/dev/fd`` resolve): a link there names a descriptor, which is
+#: written in place, not replaced.
+_FD_FOLDER = re.compile(r"/proc/[^/]+(/task/[^/]+)?/fd")
+#: Links followed at most when deciding whether a path leads to such a descriptor (the
+#: kernel's own limit, MAXSYMLINKS, is 40).
+MAX_LINKS = 40
 
 _listings: dict[str, tuple[float, list[str]]] = {}
 _listings_lock = threading.Lock()
@@ -52,36 +69,114 @@ class OutputError(OSError):
     """An output that cannot be written; the message names the file."""
 
 
+class SameFileError(OutputError, ValueError):
+    """An output that is an input (or another output) of the same command: a ValueError
+    too, as the library's other refusals of its arguments."""
+
+
 def _mode_for(target: str) -> int:
     # mkstemp creates 0600; a result should get the permissions a plain open() would give
-    # it (or keep those of the file it replaces).
+    # it (or keep those of the file it replaces; a link replaced is not its target).
     try:
-        return stat.S_IMODE(os.stat(target).st_mode)
+        st = os.lstat(target)
+        if not stat.S_ISLNK(st.st_mode):
+            return stat.S_IMODE(st.st_mode)
     except FileNotFoundError:
-        umask = os.umask(0)
-        os.umask(umask)
-        return 0o666 & ~umask
+        pass
+    umask = os.umask(0)
+    os.umask(umask)
+    return 0o666 & ~umask
 
 
-def check_output(path: str) -> str:
-    """The real path ``path`` will be written at; an ``OutputError`` now, before any work,
-    if it is a directory or its directory does not exist."""
-    target = os.path.realpath(path)  # write through a symlink, do not replace it
-    if os.path.isdir(target):
+def check_output(
+    path: str | os.PathLike[str], inputs: Iterable[str | os.PathLike[str] | None] = ()
+) -> str:
+    """The path the output is written at (``path`` itself: a link there is replaced, see
+    the module docstring); an ``OutputError`` now, before any work, if it is a directory,
+    its directory does not exist, or it is the same file as one of ``inputs``
+    (:func:`refuse_same_file`)."""
+    path = os.fspath(path)
+    if os.path.isdir(path):
         raise OutputError(f"cannot write {path}: it is a directory")
-    parent = os.path.dirname(target)
+    parent = os.path.dirname(path) or "."
     if not os.path.isdir(parent):
-        raise OutputError(f"cannot write {path}: directory {os.path.dirname(path)} does not exist")
-    return target
+        raise OutputError(f"cannot write {path}: directory {parent} does not exist")
+    refuse_same_file([path], inputs)
+    return path
 
 
-def _is_special(target: str) -> bool:
-    """A device or FIFO (/dev/null, /dev/stdout, a named pipe) cannot be replaced: it is
-    written in place."""
+def _identity(path: str) -> tuple[int, int] | None:
+    """(device, inode) of the regular file ``path`` leads to; None for none or another
+    kind (a terminal is both standard input and output, and no file is lost there)."""
     try:
-        return not stat.S_ISREG(os.stat(target).st_mode)
-    except FileNotFoundError:
-        return False
+        st = os.stat(path)
+    except (OSError, ValueError):
+        return None
+    return (st.st_dev, st.st_ino) if stat.S_ISREG(st.st_mode) else None
+
+
+def _location(path: str) -> str:
+    """Where a write of ``path`` lands: its real folder and its own name (the name is not
+    resolved: a link there is replaced)."""
+    parent, name = os.path.split(os.path.abspath(path))
+    return os.path.normcase(os.path.join(os.path.realpath(parent), name))
+
+
+def refuse_same_file(
+    outputs: Iterable[str | os.PathLike[str] | None],
+    inputs: Iterable[str | os.PathLike[str] | None] = (),
+) -> None:
+    """A :class:`SameFileError` naming both paths if an output is the same file as an
+    input (``os.path.samefile``'s test: through links, ``./``, absolute paths) or two
+    outputs would be written at the same place. ``None`` and "-" (standard input or
+    output) are left out; call it before anything is read or written."""
+    outs = [os.fspath(o) for o in outputs if o is not None and os.fspath(o) != "-"]
+    ins = [os.fspath(i) for i in inputs if i is not None and os.fspath(i) != "-"]
+    known: dict[tuple[int, int], str] = {}
+    for i in ins:
+        key = _identity(i)
+        if key is not None:
+            known.setdefault(key, i)
+    placed: dict[str, str] = {}
+    for o in outs:
+        key = _identity(o)
+        if key is not None and key in known:
+            raise SameFileError(
+                f"cannot write {o}: it is its own input ({known[key]}, the same file); "
+                "give another output"
+            )
+        where = _location(o)
+        if where in placed and not writes_in_place(o):
+            raise SameFileError(
+                f"cannot write {o}: it is also the output {placed[where]}; give another name"
+            )
+        placed[where] = o
+
+
+def _to_descriptor(path: str) -> bool:
+    """Whether ``path`` is, or leads by links to, a process's open file (``/dev/stdout``
+    → ``/proc/self/fd/1``)."""
+    p = os.path.abspath(path)
+    for _ in range(MAX_LINKS):
+        if _FD_FOLDER.fullmatch(os.path.realpath(os.path.dirname(p))):
+            return True
+        try:
+            link = os.readlink(p)
+        except OSError:
+            return False  # not a link (any more): an ordinary path
+        p = os.path.normpath(os.path.join(os.path.dirname(p), link))
+    return False
+
+
+def writes_in_place(path: str) -> bool:
+    """Whether ``path`` is written in place rather than replaced: a device, FIFO or
+    socket (``/dev/null``, a named pipe), or a link to a process's open file
+    (``/dev/stdout``, whatever it is connected to)."""
+    try:
+        st = os.stat(path)
+    except (OSError, ValueError):
+        return False  # nothing there yet (or a dangling link): a new file
+    return not stat.S_ISREG(st.st_mode) or _to_descriptor(path)
 
 
 def _fsync_dir(parent: str) -> None:
@@ -193,10 +288,10 @@ def atomic_path(path: str, default_suffix: str = "") -> Iterator[str]:
     pick their format from the name (matplotlib) pick the same one. It replaces ``path``
     when the block succeeds."""
     target = check_output(path)
-    if _is_special(target):
+    if writes_in_place(target):
         yield target
         return
-    parent, name = os.path.split(target)
+    parent, name = os.path.split(os.path.abspath(target))
     suffix = os.path.splitext(name)[1] or default_suffix
     remove_stale_temporaries(parent, name, suffix)
     lock, tmp = _new_temporary(path, parent, name, suffix)
@@ -232,6 +327,11 @@ def atomic_write(
     succeeds; write errors are an ``OutputError`` naming ``path``."""
     if "b" in mode:
         encoding = None
+    if writes_in_place(path):
+        # Appended, not truncated: /dev/stdout led to a file (``>> log``) is written
+        # after what is there, as a shell's own redirection would; for a device or a pipe
+        # the two are the same.
+        mode = mode.replace("w", "a")
     with atomic_path(path) as tmp:
         try:
             with open(tmp, mode, encoding=encoding, newline=newline) as f:

@@ -4,7 +4,10 @@ the file and line."""
 from __future__ import annotations
 
 import csv
+import io
 import json
+import os
+import stat
 import sys
 from pathlib import Path
 from typing import IO, Any, TextIO
@@ -81,9 +84,9 @@ def _parse_csv(text: str, name: str) -> np.ndarray:
             raise PointFileError(
                 f"{name}:{lineno}: not a number in {row[cols[0]]!r}, {row[cols[1]]!r}"
             ) from None
-    if not pts:
-        raise PointFileError(f"{name}: no points")
-    return np.array(pts, np.float64)
+    # No rows is zero points, as an empty (0, 2) .npy is: the output is the header alone
+    # (and "0 of 0 points" on stderr), as the API maps an empty array to an empty one.
+    return np.array(pts, np.float64).reshape(-1, 2)
 
 
 def _npy_points(arr: np.ndarray, path: str) -> np.ndarray:
@@ -115,39 +118,74 @@ def _npy_points(arr: np.ndarray, path: str) -> np.ndarray:
     return out
 
 
-def _read_stdin() -> str:
+#: The first bytes of every NumPy .npy file: points are read as .npy by these, whatever the
+#: name (a pipe, ``/dev/fd/63`` from ``<(…)`` or ``-`` has no ending to go by).
+NPY_MAGIC = b"\x93NUMPY"
+
+
+def _read_stdin() -> bytes:
     if sys.stdin is None:
         raise PointFileError("<stdin>: standard input is closed")
     try:
-        return sys.stdin.read()
+        buffer = getattr(sys.stdin, "buffer", None)
+        if buffer is None:  # a text stream put in its place (io.StringIO)
+            return sys.stdin.read().encode("utf-8")
+        return bytes(buffer.read())
     except OSError as e:
         raise PointFileError(f"<stdin>: cannot read standard input: {e.strerror or e}") from None
-    except UnicodeDecodeError:
-        raise PointFileError("<stdin>: not UTF-8 text (CSV)") from None
+
+
+def _is_devnull(st: os.stat_result) -> bool:
+    try:
+        null = os.stat(os.devnull)
+    except OSError:
+        return False
+    return stat.S_ISCHR(st.st_mode) and st.st_rdev == null.st_rdev
+
+
+def _read_path(path: str) -> bytes:
+    """The whole of ``path``, read once: a regular file, or a pipe, socket or terminal
+    (``/dev/stdin``, ``<(…)``), which cannot be read twice or sized before reading, or
+    ``/dev/null`` (zero points). Other devices are refused: ``/dev/zero`` would be read
+    until memory runs out."""
+    try:
+        with open(path, "rb") as f:
+            st = os.fstat(f.fileno())
+            mode = st.st_mode
+            stream = stat.S_ISREG(mode) or stat.S_ISFIFO(mode) or stat.S_ISSOCK(mode)
+            if not (stream or f.isatty() or _is_devnull(st)):
+                raise PointFileError(
+                    f"{path}: not a regular file or a pipe (a device): expected a point file"
+                )
+            return f.read()
+    except IsADirectoryError:
+        raise PointFileError(f"{path}: is a directory") from None
+    except FileNotFoundError:
+        raise PointFileError(f"{path}: no such file") from None
+    except OSError as e:
+        raise PointFileError(f"{path}: cannot read: {e.strerror or e}") from None
 
 
 def read_points(path: str) -> np.ndarray:
-    """An ``(N, 2)`` float64 array from a CSV file, a .npy file or ``-`` (CSV on stdin)."""
-    if path == "-":
-        return _parse_csv(_read_stdin(), "<stdin>")
-    p = Path(path)
-    if p.is_dir():
-        raise PointFileError(f"{path}: is a directory")
-    if not p.is_file():
-        raise PointFileError(f"{path}: no such file")
-    if p.suffix.lower() == ".npy":
+    """An ``(N, 2)`` float64 array from a CSV file or a .npy file, at a path, a pipe
+    (``/dev/stdin``, ``<(…)``) or ``-`` (standard input). The input is read once into
+    memory, so that a stream works as a file does; a .npy is told by its first bytes
+    (:data:`NPY_MAGIC`) or its ending. No data rows is zero points, not an error."""
+    name = "<stdin>" if path == "-" else path
+    data = _read_stdin() if path == "-" else _read_path(path)
+    if data.startswith(NPY_MAGIC) or (path != "-" and Path(path).suffix.lower() == ".npy"):
         try:
-            arr = np.load(p, allow_pickle=False)
+            arr = np.load(io.BytesIO(data), allow_pickle=False)
         except (ValueError, EOFError) as e:
-            raise PointFileError(f"{path}: not a NumPy .npy file: {e}") from None
+            raise PointFileError(f"{name}: not a NumPy .npy file: {e}") from None
         if not isinstance(arr, np.ndarray):
-            raise PointFileError(f"{path}: not a NumPy .npy file")
-        return _npy_points(arr, path)
+            raise PointFileError(f"{name}: not a NumPy .npy file")
+        return _npy_points(arr, name)
     try:
-        text = p.read_bytes().decode("utf-8-sig")
+        text = data.decode("utf-8-sig")
     except UnicodeDecodeError:
-        raise PointFileError(f"{path}: not UTF-8 text (CSV)") from None
-    return _parse_csv(text, path)
+        raise PointFileError(f"{name}: not UTF-8 text (CSV)") from None
+    return _parse_csv(text, name)
 
 
 def output_format(path: str | None, fmt: str | None) -> str:

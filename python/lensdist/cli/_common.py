@@ -6,6 +6,7 @@ from __future__ import annotations
 import argparse
 import contextlib
 import math
+import os
 import re
 import sys
 from collections.abc import Sequence
@@ -37,6 +38,7 @@ def say(line: str) -> None:
 KEYWORD_FLAGS: dict[str, dict[str, str]] = {
     "overwrite=True": {"undistort-images": "--overwrite", "distort-images": "--overwrite"},
     "camera_format=": {"undistort-images": "--camera-format", "distort-images": "--camera-format"},
+    "fill=": {"undistort-images": "--fill", "distort-images": "--fill"},
     "format=": {
         "info": "--format",
         "undistort-points": "--camera-format",
@@ -120,6 +122,22 @@ def camera_matrix(values: Sequence[float] | None, flag: str) -> np.ndarray | Non
             f"cy = {cy:g}): normalizing through it overflows"
         )
     return K
+
+
+def input_files(spec: str | None) -> list[str]:
+    """The files a command reads for the input ``spec`` (``FILE[#NAME]``, or a folder:
+    its files, as a COLMAP model or a Lensfun database), for the same-file guard
+    (``lensdist._atomic.refuse_same_file``); nothing is opened."""
+    if spec is None or spec == "-":
+        return []
+    path = spec
+    if "#" in spec and not os.path.exists(spec):
+        path = spec.rsplit("#", 1)[0]
+    if os.path.isdir(path):
+        with contextlib.suppress(OSError):
+            return [e.path for e in os.scandir(path) if e.is_file()]
+        return []
+    return [path]
 
 
 def read_camera(

@@ -22,6 +22,7 @@ from typing import Any
 
 import numpy as np
 
+from .._atomic import refuse_same_file
 from ..calib import _families
 from ..calib._planarity import Checker
 from ..calib._projection import INTRINSICS, Family
@@ -412,12 +413,14 @@ def run(a: argparse.Namespace) -> int:
         fam = Family(fam.name, fam.layout, a.direction)
     target = _target(a)
     fixed = _fixed(a, fam)
+    paths = _inputs(a.images)  # listed, not read
+    # Neither output over an image or over the other, before any image is read.
+    refuse_same_file([a.output, a.plot], paths)
     fmt = _output_format(a, spec, fam, fixed)
     if a.plot:
         from ..plots import check_plot
 
         check_plot(a.plot)
-    paths = _inputs(a.images)
     progress = not a.no_progress and sys.stderr is not None and sys.stderr.isatty()
     jobs = a.jobs or min(4, os.cpu_count() or 1)
     images = _detect_all(target, paths, jobs, progress)

@@ -15,8 +15,9 @@ from .._atomic import atomic_write, check_output
 from ..camera import Camera
 from ..fit import CRITERIA
 from ..formats import get, table
+from ..formats._extras import dropped_fields
 from ..formats._io import CameraConversion, convert, dumps
-from ._common import CliError, add_image_size_arg, say
+from ._common import CliError, add_image_size_arg, input_files, say
 from ._lensfun import add_lensfun_args, read_cli_cameras
 
 #: The default --max-error: a hundredth of a pixel, below any detector's precision, so a
@@ -82,10 +83,12 @@ def add_parser(sub: Any) -> None:
     )
 
 
-def _report(name: str, c: CameraConversion) -> dict[str, Any]:
+def _report(name: str, c: CameraConversion, dropped: list[str]) -> dict[str, Any]:
     f = c.fidelity
     return {
         "camera": name,
+        # The source file's fields this camera carried that the target does not hold.
+        "dropped": dropped,
         "format": c.format,
         "exact": c.exact,
         "model": None if c.camera.model is None else c.camera.model.registry_name,
@@ -101,6 +104,23 @@ def _report(name: str, c: CameraConversion) -> dict[str, Any]:
         if c.lsq is None
         else {"mean_px": c.lsq.mean_px, "p99_px": c.lsq.p99_px, "max_px": c.lsq.max_px},
     }
+
+
+def _dropped_line(to: str, dropped: dict[str, list[str]]) -> str | None:
+    """One line naming the fields the conversion drops (with their cameras where the
+    file has several), or None when it drops none."""
+    by_field: dict[str, list[str]] = {}
+    for cam, fields in dropped.items():
+        for f in fields:
+            by_field.setdefault(f, []).append(cam)
+    if not by_field:
+        return None
+    several = len(dropped) > 1
+    shown = [
+        f"{f} ({', '.join(cams)})" if several and len(cams) < len(dropped) else f
+        for f, cams in by_field.items()
+    ]
+    return f"lensdist convert: dropped: {', '.join(shown)} ({to} has no place for them)"
 
 
 def _gain(c: CameraConversion) -> str:
@@ -132,7 +152,8 @@ def run(a: argparse.Namespace) -> int:
     if a.samples < 4:
         raise CliError(f"--samples: expected at least 4 pixels, got {a.samples}")
     if a.output and a.output != "-":
-        check_output(a.output)
+        # Never over the input (a file, or a file of its folder), before it is read.
+        check_output(a.output, input_files(a.input))
     elif target.binary:
         raise CliError(f"--to {a.to} is a binary format: give -o FILE")
     spec, fmt, cams = read_cli_cameras(a.input, a.source_format, a)
@@ -151,10 +172,12 @@ def run(a: argparse.Namespace) -> int:
     reports = []
     worst = 0.0
     bad_frame = []
+    dropped: dict[str, list[str]] = {}
     for n, cam in cams.items():
         c = convert(cam, a.to, a.samples, criterion=a.criterion)
         out[n] = c.camera
-        rep = _report(n, c)
+        dropped[n] = dropped_fields(cam, c.camera)
+        rep = _report(n, c, dropped[n])
         reports.append(rep)
         worst = max(worst, c.fidelity.max_px)
         if c.fidelity.n_invalid:
@@ -164,6 +187,10 @@ def run(a: argparse.Namespace) -> int:
             say(f"{n}: {fmt} → {a.to} ({how}): {c.fidelity.summary()}{_gain(c)}")
     if a.json:
         say(json.dumps(reports))
+    else:
+        line = _dropped_line(a.to, dropped)
+        if line is not None:
+            say(line)
     if a.frame_check and bad_frame:
         say(
             f"lensdist convert: refused: {len(bad_frame)} camera(s) {bad_frame[:5]} have frame "

@@ -20,6 +20,7 @@ from ._common import (
     add_camera_arg,
     camera_matrix,
     flush_stdout,
+    input_files,
     read_camera,
     say,
     threads_arg,
@@ -76,8 +77,9 @@ def _add_points_args(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "input",
         help="points: text separated by commas, tabs or spaces (columns x,y or u,v; a first row "
-        "is a header only if it has no number), .npy of shape (N, 2) with real numbers, or - "
-        "for text on stdin",
+        "is a header only if it has no number; no rows is zero points), .npy of shape (N, 2) with "
+        "real numbers, or - for either on stdin (pipes such as /dev/stdin and <(...) work as "
+        "paths; camera files are read from files only)",
     )
     p.add_argument(
         "-o",
@@ -172,7 +174,8 @@ def run(a: argparse.Namespace) -> int:
         raise CliError("--new-K needs --K or --camera")
     fmt = output_format(a.output, a.format)
     if a.output and a.output != "-":
-        check_output(a.output)
+        # Never over an input (the points or the camera file), before either is read.
+        check_output(a.output, [*input_files(a.input), *input_files(a.camera)])
     if a.camera is not None:
         # Read before the points: a wrong camera file is reported without reading input.
         read_camera(a.camera, a.camera_format, a.image_size)

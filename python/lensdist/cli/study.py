@@ -7,7 +7,7 @@ import sys
 from collections.abc import Callable
 from typing import Any
 
-from .._atomic import OutputError, atomic_path, atomic_write, check_output
+from .._atomic import OutputError, atomic_path, atomic_write, check_output, refuse_same_file
 from ..plots import check_plot
 
 
@@ -98,6 +98,7 @@ def run(a: argparse.Namespace) -> int:
         check_output(a.output)
     if getattr(a, "plot", None):
         check_plot(a.plot)
+    refuse_same_file([a.output, getattr(a, "plot", None)])  # the table and the plot apart
     if a.study == "mallon":
         from ..studies import mallon
 

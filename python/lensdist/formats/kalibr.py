@@ -5,8 +5,9 @@
 ethz-asl/kalibr, ``CameraParameters`` and ``AslamCamera``): ``camera_model`` with
 ``intrinsics``, ``distortion_model`` with ``distortion_coeffs``, ``resolution`` [w, h];
 ``T_cam_imu``, ``T_cn_cnm1``, ``cam_overlaps``, ``rostopic``, ``timeshift_cam_imu`` and any
-other key are the rig's, not the lens's: they are kept in ``source`` (as the file's text)
-and written back.
+other key are the rig's, not the lens's: they are kept in ``source["extras"]`` and written
+back; converted to another format, which has no place for them, they are named as dropped
+(``lensdist convert``: "dropped: T_cam_imu, …").
 
 **Camera models** (``intrinsics``):
 

@@ -36,11 +36,19 @@ from typing import Any
 
 import numpy as np
 
-from .._atomic import atomic_write
+from .._atomic import atomic_write, refuse_same_file
 from ..camera import Camera
 from ..formats import FormatError, get
 from ..formats._io import dumps, read_all, read_all_as
-from .files import IMAGE_EXTENSIONS, ImageFileError, image_format, read_image, write_image
+from .files import (
+    IMAGE_EXTENSIONS,
+    ImageFileError,
+    check_pixels,
+    image_format,
+    image_size,
+    read_image,
+    write_image,
+)
 from .remap import BORDERS, INTERPOLATIONS, distort_image, resolve_new_camera, undistort_image
 
 #: Images in flight at once by default, at most: each holds its input and its output
@@ -53,6 +61,9 @@ FITS = ("same", "crop", "full")
 DEFAULT_CAMERA_FORMAT = "opencv-yaml"
 #: COLMAP's pixel origin is the corner of the first pixel, lensdist's (OpenCV's) its centre.
 COLMAP_ORIGIN = 0.5
+#: A COLMAP model's files besides cameras and images, copied unchanged into the output
+#: model: points3D, and the rigs and frames newer COLMAPs write.
+COLMAP_EXTRAS = ("points3D", "rigs", "frames")
 
 
 # --- one image ------------------------------------------------------------------------
@@ -96,15 +107,17 @@ def one_line(e: BaseException, path: str) -> str:
     return text
 
 
-def _check_size(task: ImageTask, image: Any, meta: Any) -> None:
+def _check_size(task: ImageTask, size: tuple[int, int], meta: Any = None) -> None:
+    """Refuses an image whose (width, height) ``size`` is not the camera's; ``meta`` (its
+    EXIF orientation) only words the hint for a frame turned by 90°."""
     expected = task.camera.size if task.undistort else task.new_camera.size
-    h, w = np.shape(image)[:2]
+    w, h = size
     if (w, h) == expected:
         return
     what = "camera" if task.undistort else "camera of the undistorted images (new_camera)"
     hint = ""
     if (h, w) == expected:
-        o = meta.orientation
+        o = None if meta is None else meta.orientation
         hint = (
             " — the frame turned by 90°: lensdist works on the stored pixels and does not "
             f"apply EXIF orientation{f' ({o})' if o else ''}"
@@ -122,10 +135,16 @@ def process_image(task: ImageTask) -> ImageOutcome:
         if not task.overwrite and os.path.lexists(task.output):
             return ImageOutcome(task.source, task.output, "skipped")
         image_format(task.output)  # an unwritable ending fails before any work
+        # The header's size first: a 144 MP file given to a 12 MP camera is refused
+        # before it is decoded (a turned frame is decoded for its EXIF orientation hint).
+        w, h = image_size(task.source)
+        check_pixels(task.source, w, h)  # the limit's message first, as read_image gives it
+        if (h, w) != (task.camera.size if task.undistort else task.new_camera.size):
+            _check_size(task, (w, h))
         image, meta = read_image(task.source)
         # A project's image names may hold folders (COLMAP: left/0001.png): so do outputs.
         os.makedirs(os.path.dirname(task.output) or ".", exist_ok=True)
-        _check_size(task, image, meta)
+        _check_size(task, (np.shape(image)[1], np.shape(image)[0]), meta)
         kw: dict[str, Any] = dict(
             interpolation=task.interpolation,
             border=task.border,
@@ -483,6 +502,47 @@ def _colmap_images(
     return path.name, ("\n".join(out) + "\n").encode("utf-8", "surrogateescape"), bad
 
 
+def _check_fill(fill: Any) -> None:
+    """Refuses a ``fill`` the resampler cannot take, once, before any image is opened:
+    NaN or an infinity cannot be stored in a uint8 or uint16 image, and the resampling
+    core takes finite values only for float32 images too, so the refusal needs no
+    image's type (each image of the batch would fail alike)."""
+    try:
+        v = float(fill)
+    except (TypeError, ValueError):
+        raise ValueError(f"fill= must be a number, got {fill!r}") from None
+    if not math.isfinite(v):
+        raise ValueError(
+            f"fill= must be a finite number, got {fill!r}: an integer image has no NaN or "
+            "infinity, and the resampler takes finite border values for every image type"
+        )
+
+
+def _inside(output: str, out_dir: str) -> None:
+    """Refuses an output whose real path leaves ``out_dir``: a linked subfolder
+    (out/left -> elsewhere) or a linked file would put it outside the output folder,
+    maybe over an input. (A link at the output's own name would be replaced, not written
+    through, by the atomic write; it is refused all the same, as one rule for every
+    link that leads out.)"""
+    real_out = os.path.normcase(os.path.realpath(out_dir))
+    key = os.path.normcase(os.path.realpath(output))
+    if os.path.commonpath([real_out, key]) != real_out:
+        raise ValueError(
+            f"{output} leads out of the output folder {out_dir} (a link): remove the link"
+        )
+
+
+def _source_files(src: _Source) -> list[str]:
+    """The files the cameras were read from: the camera or project file, a COLMAP
+    model folder's files."""
+    found: list[str] = []
+    if src.path is not None and src.path.is_file():
+        found.append(os.fspath(src.path))
+    if src.colmap_dir is not None and src.colmap_dir.is_dir():
+        found += [e.path for e in os.scandir(src.colmap_dir) if e.is_file()]
+    return found
+
+
 def _check_camera_files(files: list[tuple[str, bytes]], overwrite: bool) -> None:
     """Refuses an existing camera file that describes other cameras (unless
     ``overwrite``): the images beside it were made for it."""
@@ -593,6 +653,13 @@ def _run_local(
         except BaseException:
             for fut in pending:
                 fut.cancel()
+            # The images already in work finish (the executor waits for them) or were
+            # finished beside the one that raised: report them, so that an interrupted
+            # batch describes every image it wrote (its camera files are written for them).
+            for fut, i in pending.items():
+                if not fut.cancelled():
+                    with contextlib.suppress(Exception):
+                        done(i, fut.result())
             raise
 
 
@@ -654,11 +721,18 @@ def _batch(
         )
     if camera_format is not None:
         get(camera_format)  # an unknown name fails before any work
+    _check_fill(fill)
     out = os.fspath(out_dir)
     if os.path.exists(out) and not os.path.isdir(out):
         raise ValueError(f"{out}: the output folder is a file")
+    items = [paths] if isinstance(paths, str | os.PathLike) else list(paths)
+    for item in items:
+        # A path given that is not there is a mistake, not an image that failed: said
+        # before anything is read or written (a missing folder would be "one image").
+        if not os.path.exists(item):
+            raise ValueError(f"{os.fspath(item)}: no such image file or folder")
     src = _source(camera_or_project)
-    files, rels, named, missing, notes = _inputs(paths, src)
+    files, rels, named, missing, notes = _inputs(items, src)
     if not files:
         raise ValueError("no images: give image files or folders holding JPEG, PNG or TIFF")
 
@@ -667,18 +741,13 @@ def _batch(
     # is written.
     outputs = [os.path.join(out, rel) for rel in rels]
     seen: dict[str, str] = {}
-    real_out = os.path.realpath(out)
     for f, o in zip(files, outputs, strict=True):
-        # Where the file lands: a linked subfolder (out/left -> elsewhere) or a linked
-        # output would write outside the output folder, maybe over another input.
+        _inside(o, out)
         key = os.path.normcase(os.path.realpath(o))
-        if os.path.commonpath([os.path.normcase(real_out), key]) != os.path.normcase(real_out):
-            raise ValueError(f"{o} leads out of the output folder {out} (a link): remove the link")
         if key in seen:
             raise ValueError(f"{f} and {seen[key]} would both be written as {o}")
         seen[key] = f
-        if os.path.exists(f) and os.path.exists(o) and os.path.samefile(f, o):
-            raise ValueError(f"{o} is its own input: give another output folder")
+    refuse_same_file(outputs, files)
 
     # Each distinct camera's new camera once (cameras are equal by value, whichever
     # reading of the project they come from).
@@ -732,7 +801,6 @@ def _batch(
     # The cameras of the outputs, beside them: a rerun with other cameras is refused
     # before any image is written, instead of mixing the two; they are written once an
     # image is (a batch where every image failed leaves no camera describing nothing).
-    os.makedirs(out, exist_ok=True)
     project = _project_cameras(src)
     out_cams = {n: new_for(c) if undistort else c for n, c in project.items()}
     cam_files = _camera_files(src, out_cams, camera_format, out)
@@ -748,7 +816,17 @@ def _batch(
             notes.append(
                 f"{bad} 2-D point(s) of {images_name} have no ideal position: kept as they were"
             )
+    cam_outputs = [p for p, _ in cam_files]
+    if colmap_out:
+        assert src.colmap_dir is not None
+        ext = os.path.splitext(images_name)[1]
+        cam_outputs += [os.path.join(out, stem + ext) for stem in COLMAP_EXTRAS]
+    for o in cam_outputs:
+        _inside(o, out)
+    # Neither over the camera or project read, nor over an image.
+    refuse_same_file(cam_outputs, [*_source_files(src), *files])
     _check_camera_files(cam_files, overwrite)
+    os.makedirs(out, exist_ok=True)
     written_cams: list[str] = []
 
     def write_cameras() -> None:
@@ -761,7 +839,7 @@ def _batch(
             # the form of its image list: points3D, and the rigs and frames newer COLMAPs write.
             assert src.colmap_dir is not None
             ext = os.path.splitext(images_name)[1]
-            for stem in ("points3D", "rigs", "frames"):
+            for stem in COLMAP_EXTRAS:
                 extra = src.colmap_dir / (stem + ext)
                 target = os.path.join(out, stem + ext)
                 if extra.exists() and (overwrite or not os.path.exists(target)):

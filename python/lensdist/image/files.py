@@ -22,6 +22,11 @@ trip. docs/images.md ("Image files and batches") lists what each format keeps.
   (``np.array(image)`` goes through a whole ``bytes`` copy).
 * Writes are atomic (a temporary file beside the target, fsynced, then renamed); the
   next write of a target removes what a killed write of it left (``lensdist._atomic``).
+* The size is read from the header and checked against :func:`max_image_pixels` before
+  anything is decoded (a PNG of a few bytes can claim gigapixels). Pillow's own check
+  (``Image.MAX_IMAGE_PIXELS``, a warning past 89 MP and an error past 179 MP, too low for
+  medium-format cameras) is not used: files are opened through the format's Pillow class,
+  which does not run it, so that Pillow's process-wide setting is neither hit nor changed.
 """
 
 from __future__ import annotations
@@ -66,6 +71,16 @@ INCH_CM = 2.54
 ORIENTATION_TAG = 274
 #: Bytes per band of rows copied out of Pillow (see the module docstring).
 BAND_BYTES = 1 << 20
+#: The most pixels (width × height) an image may have to be read, checked on its header
+#: before decoding. 2²⁹ (537 MP) admits every image a camera makes — 150 MP medium format
+#: (Phase One IQ4: 14204 × 10652), 240 MP pixel shift (Sony α7R V) and 400 MP multi-shot
+#: (Fujifilm GFX100 II: 23296 × 17472 = 407 MP; Hasselblad H6D-400c) with 30 % to
+#: spare — and refuses what only a crafted header or a stitched panorama claims: an
+#: image at the limit is 1.5 GiB as 8-bit RGB, 6 GiB as float32, and its output as much
+#: again. :data:`MAX_PIXELS_ENV` sets another limit.
+MAX_IMAGE_PIXELS = 2**29
+#: The environment variable that sets the pixel limit (a whole number of pixels).
+MAX_PIXELS_ENV = "LENSDIST_MAX_IMAGE_PIXELS"
 
 
 class ImageFileError(ValueError):
@@ -122,6 +137,112 @@ class ImageMeta:
 # --- reading ------------------------------------------------------------------------
 
 
+def max_image_pixels() -> int:
+    """The pixel limit of :func:`read_image`: :data:`MAX_PIXELS_ENV` if set (read at each
+    call, so that a program can set it in ``os.environ``), else :data:`MAX_IMAGE_PIXELS`."""
+    raw = os.environ.get(MAX_PIXELS_ENV, "").strip()
+    if not raw:
+        return MAX_IMAGE_PIXELS
+    try:
+        limit = int(raw)
+    except ValueError:
+        limit = 0
+    if limit < 1:
+        raise ValueError(f"{MAX_PIXELS_ENV}={raw!r}: expected a positive whole number of pixels")
+    return limit
+
+
+def check_pixels(path: str | os.PathLike[str], width: int, height: int) -> None:
+    """Refuses an image of ``width`` × ``height`` (from its header) past the pixel limit,
+    before it is decoded."""
+    limit = max_image_pixels()
+    n = int(width) * int(height)
+    if n > limit:
+        raise ImageFileError(
+            path,
+            f"{width} × {height} = {n:,} pixels, past the limit of {limit:,} pixels per image "
+            f"(its header says so; nothing was decoded): set {MAX_PIXELS_ENV} to a larger "
+            "number of pixels to read it",
+        )
+
+
+#: Start-of-frame markers of Huffman-coded JPEG (baseline, extended, progressive): each
+#: codes every 8 × 8 block's DC term with a Huffman code of at least one bit, so such a
+#: file holds at least one bit per block of its finest component. (Arithmetic coding,
+#: SOF9-SOF15, can spend less: no bound is claimed for it.)
+JPEG_HUFFMAN_SOF = (0xC0, 0xC1, 0xC2)
+#: The markers that carry no length (standalone): TEM, RST0-7, SOI, EOI.
+JPEG_STANDALONE = frozenset((0x01, *range(0xD0, 0xDA)))
+
+
+def _jpeg_frame(path: str | os.PathLike[str]) -> tuple[int, list[tuple[int, int]]] | None:
+    """The start-of-frame marker of a JPEG and its components' sampling factors (H, V),
+    from its segments up to the frame header; None where they cannot be walked (Pillow
+    then says what is wrong)."""
+    with open(path, "rb") as f:
+        if f.read(2) != b"\xff\xd8":
+            return None
+        while True:
+            b = f.read(1)
+            while b == b"\xff":  # fill bytes before a marker
+                b = f.read(1)
+            if not b:
+                return None
+            marker = b[0]
+            if marker in JPEG_STANDALONE:
+                continue
+            head = f.read(2)
+            if len(head) < 2:
+                return None
+            (length,) = struct.unpack(">H", head)
+            if 0xC0 <= marker <= 0xCF and marker not in (0xC4, 0xC8, 0xCC):
+                body = f.read(length - 2)
+                if len(body) < 6 or len(body) < 6 + 3 * body[5]:
+                    return None
+                comps = [(c >> 4, c & 15) for c in body[7 : 6 + 3 * body[5] : 3]]
+                return marker, comps
+            if marker == 0xDA or length < 2:
+                return None  # a scan before any frame header
+            f.seek(length - 2, os.SEEK_CUR)
+
+
+def check_jpeg_length(path: str | os.PathLike[str], width: int, height: int) -> None:
+    """Refuses a Huffman-coded JPEG too short for the size its header claims: libjpeg
+    fills what a scan ended early on a marker leaves out and says nothing, so a few hundred
+    bytes would decode to a 144 MP grey image. The bound is one bit per 8 × 8 block of the
+    finest component (:data:`JPEG_HUFFMAN_SOF`); real files spend at least twice that."""
+    frame = _jpeg_frame(path)
+    if frame is None or frame[0] not in JPEG_HUFFMAN_SOF or not frame[1]:
+        return
+    hmax = max(h for h, _ in frame[1]) or 1
+    vmax = max(v for _, v in frame[1]) or 1
+
+    def up(a: int, b: int) -> int:
+        return -(-a // b)
+
+    # A component sampled h of hmax is ceil(width h / hmax) samples wide (T.81, A.1.1).
+    blocks = max(up(up(width * h, hmax), 8) * up(up(height * v, vmax), 8) for h, v in frame[1])
+    need = blocks // 8
+    size = os.path.getsize(path)
+    if size < need:
+        raise ImageFileError(
+            path,
+            f"its header claims {width} × {height} pixels, which takes at least {need:,} bytes "
+            f"of JPEG data, but the file holds {size:,}: truncated or damaged",
+        )
+
+
+def open_pillow(path: str | os.PathLike[str], fmt: str) -> Any:
+    """A JPEG or PNG (``fmt`` from :func:`sniff`) opened through its Pillow class: its
+    header read, nothing decoded, and Pillow's decompression-bomb check (which
+    ``Image.open`` runs against the process-wide ``Image.MAX_IMAGE_PIXELS``) not run:
+    :func:`check_pixels` is the check."""
+    from PIL import JpegImagePlugin, PngImagePlugin
+
+    cls = JpegImagePlugin.JpegImageFile if fmt == "jpeg" else PngImagePlugin.PngImageFile
+    return cls(os.fspath(path))
+
+
 def sniff(path: str | os.PathLike[str]) -> str:
     """ "jpeg", "png" or "tiff" from the file's first bytes."""
     try:
@@ -142,6 +263,26 @@ def sniff(path: str | os.PathLike[str]) -> str:
     raise ImageFileError(path, "not a JPEG, PNG or TIFF file")
 
 
+def image_size(path: str | os.PathLike[str]) -> tuple[int, int]:
+    """(width, height) of a JPEG, PNG or TIFF file (its first page) from its header alone,
+    nothing decoded: what :func:`read_image` would give, known before it decodes (a batch
+    can refuse an image of the wrong size so). Errors are :class:`ImageFileError`."""
+    fmt = sniff(path)
+    try:
+        if fmt == "tiff":
+            import tifffile
+
+            with tifffile.TiffFile(path) as tif:
+                page = tif.pages[0]
+                return int(page.imagewidth), int(page.imagelength)
+        with open_pillow(path, fmt) as im:
+            return int(im.size[0]), int(im.size[1])
+    except ImageFileError:
+        raise
+    except Exception as e:  # each reader's own (tifffile's, Pillow's SyntaxError)
+        raise ImageFileError(path, f"cannot read its header ({e})") from None
+
+
 def read_image(path: str | os.PathLike[str]) -> tuple[NDArray[Any], ImageMeta]:
     """The pixels of a JPEG, PNG or TIFF file — (H, W) or (H, W, C), uint8, uint16 or
     float32, as stored (EXIF Orientation not applied) — and its :class:`ImageMeta`.
@@ -156,7 +297,10 @@ def _read_pillow(path: str | os.PathLike[str], fmt: str) -> tuple[NDArray[Any], 
     from PIL import Image, JpegImagePlugin
 
     try:
-        with Image.open(path) as im:
+        with open_pillow(path, fmt) as im:
+            check_pixels(path, *im.size)
+            if fmt == "jpeg":
+                check_jpeg_length(path, *im.size)
             info = dict(im.info)
             wide = fmt == "png" and _png_wide_colour(path)
             if wide:
@@ -303,6 +447,7 @@ def _read_tiff(path: str | os.PathLike[str]) -> tuple[NDArray[Any], ImageMeta]:
     try:
         with tifffile.TiffFile(path) as tif:
             page = tif.pages[0]
+            check_pixels(path, page.imagewidth, page.imagelength)
             photometric = getattr(page.photometric, "name", str(page.photometric))
             tags = page.tags
             cmyk = photometric == "SEPARATED"
@@ -414,12 +559,16 @@ def _read_tiff_fallback(
     Pillow's TIFF reader applies the Orientation tag when it loads (and then drops the
     tag): that is undone, so that the pixels are the stored ones as with tifffile. OpenCV
     applies it too (5.1 turns 2-4 and fails on 5-8) and says nothing either way, so it is
-    used only for Orientation 1."""
-    from PIL import Image
+    used only for Orientation 1.
+
+    The size was checked (:func:`check_pixels`); Pillow's TIFF class checks it again on
+    load against its own limit (a warning past 89 MP, an error past 179 MP): such a file
+    needs imagecodecs here."""
+    from PIL import Image, TiffImagePlugin
 
     turned = orientation if orientation in range(2, 9) else None
     try:
-        with Image.open(path) as im:
+        with TiffImagePlugin.TiffImageFile(os.fspath(path)) as im:
             told = im.tag_v2.get(ORIENTATION_TAG)
             im.load()
             arr = _pillow_array(im, path)
@@ -428,7 +577,7 @@ def _read_tiff_fallback(
             pillow_cmyk = im.mode == "CMYK"
         if arr.shape == shape and arr.dtype == dtype and pillow_cmyk == cmyk:
             return arr
-    except (OSError, ValueError, ImageFileError):
+    except (OSError, ValueError, SyntaxError, ImageFileError, Image.DecompressionBombError):
         pass
     cv2 = _cv2()
     if cv2 is not None and turned is None and not cmyk:
@@ -675,10 +824,15 @@ def _write_tiff(tmp: str, a: NDArray[Any], meta: ImageMeta | None) -> None:
 
 __all__ = [
     "IMAGE_EXTENSIONS",
+    "MAX_IMAGE_PIXELS",
+    "MAX_PIXELS_ENV",
     "ImageFileError",
     "ImageMeta",
     "JpegEncoding",
+    "check_pixels",
     "image_format",
+    "image_size",
+    "max_image_pixels",
     "read_image",
     "sniff",
     "write_image",

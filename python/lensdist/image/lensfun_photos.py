@@ -38,7 +38,7 @@ from typing import Any
 
 from ..camera import Camera
 from ..formats import FormatError
-from .files import ImageFileError, sniff
+from .files import ImageFileError, check_pixels, open_pillow, sniff
 
 #: The semantics a per-photo lookup applies unless told otherwise: Lensfun 0.3.4's, what
 #: darktable, RawTherapee and lensfunpy run on most systems (see the module docstring).
@@ -82,12 +82,12 @@ def read_photo_lens(path: str | os.PathLike[str]) -> PhotoLens:
                     ex = _exif.from_tiff(fp, page.offset)
             block = None if ex.empty else _exif.to_block(ex)
         else:
-            from PIL import Image
-
-            with Image.open(p) as im:
+            # Not Image.open: its decompression-bomb check (past 89 MP) is not lensdist's.
+            with open_pillow(p, fmt) as im:
                 size = (int(im.size[0]), int(im.size[1]))
                 block = im.info.get("exif")
                 if block is None and fmt == "png":
+                    check_pixels(p, *size)  # before decoding
                     # PNG's eXIf may follow the pixels, where Pillow finds it on load.
                     im.load()
                     block = im.info.get("exif")
