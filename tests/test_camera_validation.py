@@ -29,6 +29,10 @@ from lensdist.formats import FormatError
 from lensdist.formats._io import MAX_FILE_BYTES, MAX_FILE_BYTES_ENV, max_file_bytes
 
 ROOT = Path(__file__).resolve().parent
+#: Where the lensdist under test was imported from (the source tree with its built core,
+#: or site-packages after pip install: a clean clone's python/ has no core), for the
+#: child processes.
+PACKAGE_ROOT = str(Path(ld.__file__).resolve().parent.parent)
 OPENCV = ROOT / "data" / "formats" / "opencv" / "left_intrinsics.yml"
 #: A command that has not answered in this long is waiting on its input (a FIFO's writer).
 CLI_SECONDS = 60
@@ -278,7 +282,7 @@ def test_a_fifo_is_refused_unopened(tmp_path: Path) -> None:
         capture_output=True,
         text=True,
         timeout=CLI_SECONDS,
-        env={**os.environ, "PYTHONPATH": str(ROOT.parent / "python")},
+        env={**os.environ, "PYTHONPATH": PACKAGE_ROOT},
     )
     assert r.returncode == 2 and time.monotonic() - t < CLI_SECONDS
     assert r.stderr.strip().splitlines() == [
@@ -384,3 +388,32 @@ def test_parser_failures_are_format_errors(
     assert main(args) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0] == f"lensdist info: error: {e.value}"
+
+
+@pytest.mark.parametrize("images", ["images.txt", "images.bin"])
+def test_a_colmap_image_list_that_is_a_fifo_is_refused_unopened(
+    tmp_path: Path, images: str
+) -> None:
+    # A model's image list is read without the camera files' size limit (it holds every
+    # 2-D point of the model), but never from a FIFO or a device (a folder's model skips
+    # what is not a file; the list named itself is refused).
+    os.mkfifo(tmp_path / images)
+    child = (
+        "import sys, lensdist as ld\n"
+        "from lensdist.formats.colmap import read_colmap_images\n"
+        "try:\n"
+        f"    read_colmap_images({str(tmp_path / images)!r})\n"
+        "except ld.FormatError as e:\n"
+        "    print(e)\n"
+    )
+    r = subprocess.run(
+        [sys.executable, "-c", child],
+        capture_output=True,
+        text=True,
+        timeout=CLI_SECONDS,
+        env={**os.environ, "PYTHONPATH": PACKAGE_ROOT},
+    )
+    assert (
+        r.stdout.strip()
+        == f"{tmp_path / images}: is a FIFO (named pipe), not a regular camera file"
+    )

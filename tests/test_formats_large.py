@@ -125,11 +125,19 @@ def test_yaml_events_errors(text, message, line):
     assert e.value.line == line
 
 
-def test_yaml_deep_flow_nesting_is_an_error_not_a_crash():
-    # libyaml's own composer recurses in C and crashes the interpreter on this.
-    text = "a: " + "[" * 200_000 + "]" * 200_000 + "\n"
-    with pytest.raises(FormatError, match="nested too deeply"):
+def test_yaml_deep_flow_nesting_is_an_error_not_a_crash(monkeypatch):
+    # libyaml's own composer recurses in C and crashes the interpreter on this, and both
+    # YAML parsers take time growing with the square of the depth (minutes here): it is
+    # refused before any parser sees it.
+    def no_parser(*args, **kwargs):
+        raise AssertionError("a YAML parser was given 200,000 nested brackets")
+
+    monkeypatch.setattr(opencv, "_load_events", no_parser)
+    monkeypatch.setattr(opencv, "_Loader", no_parser)
+    text = "a: 1\nb: " + "[" * 200_000 + "]" * 200_000 + "\n"
+    with pytest.raises(FormatError) as e:
         opencv.load_yaml(text, Path("deep.yml"))
+    assert str(e.value) == "deep.yml:2: nested too deeply for a camera file"
 
 
 def test_lensfun_repeated_lens_names(tmp_path):

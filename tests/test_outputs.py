@@ -22,6 +22,10 @@ from lensdist._atomic import SameFileError, atomic_write, refuse_same_file, writ
 from lensdist.cli import main
 
 ROOT = Path(__file__).parent.parent
+#: Where the lensdist under test was imported from (the source tree with its built core,
+#: or site-packages after pip install: a clean clone's python/ has no core), for the
+#: child processes.
+PACKAGE_ROOT = str(Path(ld.__file__).resolve().parent.parent)
 DATA = Path(__file__).parent / "data"
 CAMERA = DATA / "formats" / "opencv" / "left_intrinsics.yml"
 KALIBR = DATA / "formats" / "kalibr" / "open_vins_rs_t265_kalibr_imucam_chain.yaml"
@@ -207,7 +211,7 @@ def test_a_batch_never_writes_through_a_link_out_of_its_folder(tmp_path, files, 
 
 
 def _lensdist(*args: str, **kw) -> subprocess.CompletedProcess:
-    env = {**os.environ, "PYTHONPATH": str(ROOT / "python")}
+    env = {**os.environ, "PYTHONPATH": PACKAGE_ROOT}
     return subprocess.run(
         [sys.executable, "-m", "lensdist", *args], env=env, timeout=120, check=False, **kw
     )
@@ -344,3 +348,11 @@ def test_a_fill_no_image_can_take_is_refused_once_up_front(tmp_path, files, caps
     assert main(argv) == 0
     assert sorted(os.listdir(tmp_path / "out")) == ["a.png", "b.png", "camera.yml"]
     assert (ld.read_image(tmp_path / "out" / "b.png")[0] == 255).sum() > 0
+
+
+def test_ld_convert_names_the_fields_it_drops():
+    # The library says what the command line lists: CameraConversion.dropped.
+    cams = ld.read_all(KALIBR)
+    to_opencv = ld.convert(cams["cam1"], "opencv-yaml", max_points=2_000)
+    assert to_opencv.dropped == ("T_cam_imu", "T_cn_cnm1", *KALIBR_EXTRAS[1:])
+    assert ld.convert(cams["cam1"], "kalibr", max_points=2_000).dropped == ()

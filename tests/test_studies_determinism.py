@@ -13,6 +13,10 @@ import lensdist as ld
 from lensdist.studies import docs, grompone
 
 ROOT = Path(__file__).resolve().parents[1]
+#: Where the lensdist under test was imported from (the source tree with its built core,
+#: or site-packages after pip install: a clean clone's python/ has no core), for the
+#: child processes.
+PACKAGE_ROOT = str(Path(ld.__file__).resolve().parent.parent)
 DOC = ROOT / "docs" / "studies.md"
 
 #: Table 2's most ill-conditioned cell (Ra 6° on F 3°, the first declared platform cell):
@@ -34,7 +38,7 @@ def _run(threads: str, simd: str) -> tuple[str, str]:
         "OPENBLAS_NUM_THREADS": threads,
         "OMP_NUM_THREADS": threads,
         "LENSDIST_SIMD": simd,
-        "PYTHONPATH": os.pathsep.join([str(ROOT / "python"), os.environ.get("PYTHONPATH", "")]),
+        "PYTHONPATH": os.pathsep.join([PACKAGE_ROOT, os.environ.get("PYTHONPATH", "")]),
     }
     out = subprocess.run(
         [sys.executable, "-c", _FIT], capture_output=True, text=True, env=env, check=True

@@ -15,7 +15,6 @@ from .._atomic import atomic_write, check_output
 from ..camera import Camera
 from ..fit import CRITERIA
 from ..formats import get, table
-from ..formats._extras import dropped_fields
 from ..formats._io import CameraConversion, convert, dumps
 from ._common import CliError, add_image_size_arg, input_files, say
 from ._lensfun import add_lensfun_args, read_cli_cameras
@@ -176,7 +175,7 @@ def run(a: argparse.Namespace) -> int:
     for n, cam in cams.items():
         c = convert(cam, a.to, a.samples, criterion=a.criterion)
         out[n] = c.camera
-        dropped[n] = dropped_fields(cam, c.camera)
+        dropped[n] = list(c.dropped)
         rep = _report(n, c, dropped[n])
         reports.append(rep)
         worst = max(worst, c.fidelity.max_px)

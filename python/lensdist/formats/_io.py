@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import os
 import stat
+import sys
 import warnings
 from collections.abc import Mapping
 from dataclasses import dataclass
@@ -25,6 +26,7 @@ from ..camera import Camera, Fidelity, fidelity
 from ..fit import check_criterion
 from . import get, table
 from ._base import Format, FormatError, NotRepresentable
+from ._extras import dropped_fields
 from ._represent import FITTED, fit_criterion, shared_fits
 
 #: How much of a file detection looks at.
@@ -151,7 +153,16 @@ def max_file_bytes() -> int:
 def _bytes(path: Path) -> bytes:
     """The file's bytes: a regular file of at most :func:`max_file_bytes`, told before
     anything is read (a FIFO, a device or a folder is refused by its kind, never read)."""
-    limit = max_file_bytes()
+    return file_bytes(path, max_file_bytes())
+
+
+def file_bytes(path: Path, limit: int | None) -> bytes:
+    """The bytes of the regular file ``path``, at most ``limit`` of them (``None``: any
+    size — a COLMAP model's image list holds every 2-D point and can be far larger than
+    a camera file, but it is still never a FIFO or a device, read without end)."""
+    unbounded = limit is None
+    if limit is None:
+        limit = sys.maxsize
     try:
         st = path.stat()
         if stat.S_ISDIR(st.st_mode):
@@ -168,7 +179,7 @@ def _bytes(path: Path) -> bytes:
             if not stat.S_ISREG(mode):
                 raise FormatError(path, f"is {_kind(mode)}, not a regular camera file")
             # One byte past the limit: a file that grew since the stat is still bounded.
-            data = fh.read(limit + 1)
+            data = fh.read() if unbounded else fh.read(limit + 1)
     except FormatError:
         raise
     except IsADirectoryError:
@@ -428,6 +439,10 @@ class CameraConversion:
     format: str
     criterion: str = "minimax"
     lsq: Fidelity | None = None
+    dropped: tuple[str, ...] = ()
+    """The fields of the source's file that the target format has no place for (a rig's
+    extrinsics, a calibration's board and per-view errors), in the file's order: what
+    ``lensdist convert`` lists as "dropped"."""
 
 
 def convert(
@@ -461,7 +476,8 @@ def convert(
                 # model, or fitted what a format re-derives (Lensfun's sensor): by what is
                 # judged it is never returned worse than the least-squares fit.
                 target, fid = base, lsq
-    return CameraConversion(target, exact, fid, f.name, crit, lsq)
+    dropped = tuple(dropped_fields(camera, target))
+    return CameraConversion(target, exact, fid, f.name, crit, lsq, dropped)
 
 
 def _as_dict(cameras: Any) -> dict[str, Camera]:

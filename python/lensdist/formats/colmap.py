@@ -749,11 +749,10 @@ def read_images_binary(path: str | Path) -> list[ColmapImage]:
     uint32 image_id, qvec w x y z and tvec as float64, uint32 camera_id, the name ending in
     NUL, uint64 point count and per point x, y as float64 and uint64 point3D_id —
     ``ReadImagesBinary`` of COLMAP's ``scene/reconstruction_io_binary.cc``)."""
+    from ._io import file_bytes  # (_io imports the format modules)
+
     p = Path(path)
-    try:
-        data = p.read_bytes()
-    except OSError as e:
-        raise FormatError(p, e.strerror or str(e)) from None
+    data = file_bytes(p, None)  # any size, but never a FIFO or a device
     at = 0
 
     def short(what: str, n: int) -> FormatError:
@@ -834,10 +833,9 @@ def read_colmap_images(path: str | Path) -> dict[str, str]:
     p = Path(path)
     if p.suffix.lower() == ".bin":
         return {im.name: str(im.camera_id) for im in read_images_binary(p)}
-    try:
-        text = p.read_text(encoding="utf-8-sig", errors="surrogateescape")
-    except OSError as e:
-        raise FormatError(p, e.strerror or str(e)) from None
+    from ._io import file_bytes  # (_io imports the format modules)
+
+    text = file_bytes(p, None).decode("utf-8-sig", errors="surrogateescape")
     out: dict[str, str] = {}
     where: dict[str, int] = {}
     lines = text.splitlines()

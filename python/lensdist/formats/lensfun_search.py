@@ -293,8 +293,11 @@ def _load_files(db: str | Path) -> SearchDb:
     lenses: list[SearchLens] = []
     compat: dict[str, tuple[str, ...]] = {}
     index = 0  # the order read
+    from ._io import file_bytes, max_file_bytes  # (_io imports the format modules)
+
     for f in _db_files(db):
-        text = f.read_text(encoding="utf-8", errors="replace")
+        # As every camera file: a regular file within the size limit (FormatError).
+        text = file_bytes(f, max_file_bytes()).decode("utf-8", errors="replace")
         if "<lensdatabase" not in text[:65536]:
             continue
         try:

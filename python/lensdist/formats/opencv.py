@@ -155,6 +155,42 @@ class _Loader(yaml.BaseLoader):
 _YAML_HEADER = re.compile(r"\A(\ufeff)?%YAML[: ]?\s*1\.\d+[^\n]*")
 
 
+#: Bytes per step of the bracket scan of :func:`_refuse_deep_flow` (its int32 depths take
+#: four times as much memory).
+_SCAN_CHUNK = 1 << 22
+_OPEN, _CLOSE = (ord("["), ord("{")), (ord("]"), ord("}"))
+#: The flow depth past which a text is refused before it is parsed: well past
+#: ``MAX_DEPTH`` (a file nested more deeply than that but less than this is parsed, and
+#: a YAML error later in it is reported first, as PyYAML reports it), where parsing still
+#: takes milliseconds (1,000 levels: 12 ms; 20,000: 2.7 s).
+_PARSE_DEPTH = 1000
+
+
+def _refuse_deep_flow(text: str, path: Path) -> None:
+    """Refuses flow collections (``[`` ``{``) nested past ``_PARSE_DEPTH`` before a YAML
+    parser sees them: libyaml and PyYAML rescan every open level at each token, so their
+    time grows with the square of the depth (200,000 nested "[" — 400 kB — take minutes).
+    Brackets inside quoted text and comments count too: the depth is an upper bound, and
+    no camera file has a thousand unmatched brackets in its strings."""
+    data = text.encode("utf-8", "surrogateescape")
+    if data.count(b"[") + data.count(b"{") <= _PARSE_DEPTH:
+        return
+    depth = 0
+    for at in range(0, len(data), _SCAN_CHUNK):
+        v = np.frombuffer(data, np.uint8, min(_SCAN_CHUNK, len(data) - at), at)
+        step = (v == _OPEN[0]).astype(np.int32)
+        step += v == _OPEN[1]
+        step -= v == _CLOSE[0]
+        step -= v == _CLOSE[1]
+        d = np.cumsum(step, dtype=np.int32)
+        d += depth
+        past = np.flatnonzero(d > _PARSE_DEPTH)
+        if past.size:
+            line = data.count(b"\n", 0, at + int(past[0])) + 1
+            raise FormatError(path, "nested too deeply for a camera file", line=line)
+        depth = int(d[-1]) if d.size else depth
+
+
 @without_gc
 def load_yaml(text: str, path: Path) -> Any:
     """The YAML document of ``text`` as :class:`Map` / :class:`Seq` / :class:`Str` — every
@@ -162,17 +198,12 @@ def load_yaml(text: str, path: Path) -> Any:
     a float; here nothing is typed until a field asks for a number). OpenCV's
     ``%YAML:1.0`` header (not valid YAML) is blanked first, keeping the line numbers."""
     text = _YAML_HEADER.sub("", text, count=1)
+    _refuse_deep_flow(text, path)
     if _CParser is not None:
         return _load_events(text, path)
     loader = _Loader(text)
     try:
-        node = loader.get_single_node()
-    except yaml.MarkedYAMLError as e:
-        mark = e.problem_mark or e.context_mark
-        line = mark.line + 1 if mark is not None else None
-        raise FormatError(path, f"not valid YAML: {e.problem or e}", line=line) from None
-    except yaml.YAMLError as e:
-        raise FormatError(path, f"not valid YAML: {e}") from None
+        node = _yaml_errors(path, loader.get_single_node)
     finally:
         loader.dispose()
     if node is None:

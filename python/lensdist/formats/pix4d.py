@@ -100,9 +100,12 @@ def _sibling_size(path: Path) -> tuple[int, int] | None:
         return None
     prefix = stem[: stem.index(CAM_SUFFIX)]
     for sib in sorted(path.parent.glob(f"{prefix}{TXT_SUFFIX}*.txt")):
+        from ._io import file_bytes, max_file_bytes  # (_io imports the format modules)
+
         try:
-            text = sib.read_text(errors="replace")
-        except OSError:
+            # The same guard as the file read: a regular file within the size limit.
+            text = file_bytes(sib, max_file_bytes()).decode("utf-8", errors="replace")
+        except FormatError:
             continue
         images = _txt_images(text, sib)
         sizes = {cam.size for _, cam in images}
