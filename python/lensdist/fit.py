@@ -21,6 +21,7 @@ How (docs/fitting.md):
 from __future__ import annotations
 
 import math
+import sys
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
@@ -584,15 +585,20 @@ def fit(
 
 
 _BLAS: ThreadpoolController | None = None
+#: ``len(sys.modules)`` when ``_BLAS`` looked for the libraries.
+_BLAS_MODULES = -1
 
 
 def one_blas_thread() -> Any:
-    """A context limiting BLAS to one thread. The libraries are found once: a fresh
-    ``threadpool_limits`` scans the process's loaded libraries every time (2.4 ms, as
-    long as a whole radial fit of 5104 points)."""
-    global _BLAS
-    if _BLAS is None:
+    """A context limiting BLAS to one thread. The libraries are looked for again only
+    after a module was imported (a fresh ``threadpool_limits`` scans the process's loaded
+    libraries every time: 2.4 ms, as long as a whole radial fit of 5104 points); a BLAS
+    is loaded only by an import (SciPy's own OpenBLAS, an extension's), which a
+    controller made before it would leave on all its threads."""
+    global _BLAS, _BLAS_MODULES
+    if _BLAS is None or _BLAS_MODULES != len(sys.modules):
         _BLAS = ThreadpoolController()
+        _BLAS_MODULES = len(sys.modules)
     return _BLAS.limit(limits=1, user_api="blas")
 
 
