@@ -61,13 +61,20 @@ grows meanwhile is refused too: camera files are small (Metashape's 94-sensor pr
 32 MB), and the limit bounds the memory any file can take. To read a larger file, set the
 environment variable `{MAX_FILE_BYTES_ENV}` to a whole number of bytes (it is read at every
 read), e.g. `{MAX_FILE_BYTES_ENV}=268435456 lensdist info cameras.txt`; a value that is not
-a positive whole number is an error naming the variable.
+a positive whole number is an error naming the variable. The files a reader reads beside
+the one named (Pix4D's image list, a Lensfun search's database files) are held to the same
+rules; a COLMAP model's `images.txt`/`images.bin` must be a regular file too but has no
+size limit: it holds every 2-D point of the model, far more than its cameras. Camera files
+are read from files only, not from standard input or a pipe (`<(…)`): each is a FIFO.
 
 **Parsers.** Every failure inside a reader is a `FormatError` naming the file: a parser's
 own exception (PyYAML's on a NUL or another control character, with the line it is on;
 XML's and JSON's, with their line), nesting past Python's recursion limit (1,000 levels of
 YAML flow or block collections, or of JSON) as "nested too deeply", and any slip of a
 reader on odd input (a `KeyError`, `TypeError`, `OverflowError` …) as "malformed … file".
+YAML nested more than 64 levels deep is no camera file; `[`/`{{` nested past 1,000 levels
+are refused before a YAML parser sees them, as libyaml's time grows with the square of the
+depth (200,000 levels, 400 kB, took 168 s).
 
 **Cameras.** R is the distance of the frame's farthest outer corner (pixel edges, −0.5 …
 W − 0.5) from the centre of distortion, in the model's units (`Camera.units`); a parameter
