@@ -1,3 +1,6 @@
+"""Session settings. The facts many test files share — the data paths and OpenCV's sample
+camera — are plain constants in ``_fixtures.py`` (its docstring says why not fixtures)."""
+
 import os
 
 from hypothesis import settings

@@ -4,10 +4,11 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from _fixtures import LEFT_D_TYPED
 
 import lensdist as ld
 
-LEFT = [-0.266373, -0.038589, 0.001783, -0.000281, 0.238392]
+LEFT = list(LEFT_D_TYPED)
 
 
 @pytest.fixture

@@ -5,16 +5,14 @@ by view with what is wrong — and image points outside ``image_size`` warned ab
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
 import pytest
+from _fixtures import DATA
 from test_calibrate_scenes import SIZE, WIDE_SIZE, scene, wide_scene
 
 import lensdist as ld
 from lensdist.calib import _planarity
 
-DATA = Path(__file__).resolve().parent / "data"
 #: Zhang's image1.gif: his 8 × 8 grid of squares, which OpenCV's detector takes for a
 #: 7 × 7 chessboard (tests/data/SOURCES.md).
 ZHANG_GIF = DATA / "zhang1998" / "image1.gif"

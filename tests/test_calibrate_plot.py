@@ -10,9 +10,9 @@ from matplotlib.colors import to_rgb
 from test_calibrate_scenes import SIZE, scene
 
 import lensdist as ld
+from lensdist._plotting import _pyplot
 from lensdist.calib import plot
 from lensdist.calib._report import uncertainty_line, uncertainty_summary
-from lensdist.plots import _pyplot
 
 #: The outlier colour and a view colour differ by at least this (RGB distance in [0, 1]³;
 #: matplotlib's tab20 red, #d62728, is 0.19 from pure red and was a view colour).

@@ -4,20 +4,14 @@ and the fidelity measure."""
 import cv2
 import numpy as np
 import pytest
+from _fixtures import LEFT_D, LEFT_K, left_camera
 
 import lensdist as ld
 from lensdist.formats._represent import fit_camera, represent
 
-#: OpenCV's own calibration of its sample chessboard images (samples/data/left_intrinsics.yml,
-#: as in examples/left_intrinsics.yml).
-K_LEFT = (535.91573396163199, 535.91573396163199, 342.28315473308373, 235.57082909788173)
-D_LEFT = [
-    -2.6637260909660682e-01,
-    -3.8588898922304653e-02,
-    1.7831947042852964e-03,
-    -2.8122100441115472e-04,
-    2.3839153080878486e-01,
-]
+#: OpenCV's own calibration of its sample chessboard images (tests/_fixtures.py).
+K_LEFT = LEFT_K
+D_LEFT = list(LEFT_D)
 #: Agreement with OpenCV: its iterative undistortPoints at 1e-15 converges to round-off of
 #: pixel coordinates ~500 (5e-14) times the iteration's error growth; 1e-9 px is far below
 #: any visible difference and far above round-off.
@@ -25,11 +19,6 @@ OPENCV_TOL_PX = 1e-9
 #: A re-expression in other units is exact up to one rounding per parameter and per
 #: coordinate: errors of 1e-10 px would already mean a wrong power of the scale.
 EXACT_TOL_PX = 1e-10
-
-
-def left_camera(**kw):
-    fx, fy, cx, cy = K_LEFT
-    return ld.Camera((640, 480), fx, fy, cx, cy, model=ld.Brown.from_opencv(D_LEFT), **kw)
 
 
 def test_k_and_to_opencv():

@@ -15,6 +15,7 @@ import time
 from pathlib import Path
 
 import pytest
+from _fixtures import LEFT_YML_DATA
 
 import lensdist as ld
 from lensdist._camera_checks import (
@@ -33,7 +34,7 @@ ROOT = Path(__file__).resolve().parent
 #: or site-packages after pip install: a clean clone's python/ has no core), for the
 #: child processes.
 PACKAGE_ROOT = str(Path(ld.__file__).resolve().parent.parent)
-OPENCV = ROOT / "data" / "formats" / "opencv" / "left_intrinsics.yml"
+OPENCV = LEFT_YML_DATA
 #: A command that has not answered in this long is waiting on its input (a FIFO's writer).
 CLI_SECONDS = 60
 

@@ -10,20 +10,20 @@ from pathlib import Path
 import cv2
 import numpy as np
 import pytest
+from _fixtures import DATA, LEFT_D_TYPED, LEFT_K_TYPED, LEFT_MATRIX_TYPED
 
 import lensdist as ld
 from lensdist.cli import main
 
-DATA = Path(__file__).parent / "data"
-K = ["535.9157", "535.9157", "342.2832", "235.5708"]
-D = ["-0.266373", "-0.038589", "0.001783", "-0.000281", "0.238392"]
+K = [str(v) for v in LEFT_K_TYPED]
+D = [str(v) for v in LEFT_D_TYPED]
 #: Round-off in pixels at f ≈ 536 px.
 PX_TOL = 1e-9
 
 
 def _cv_reference():
     uv = np.loadtxt(DATA / "left01_corners.csv", delimiter=",", comments="#", skiprows=3)
-    Km = np.array([[535.9157, 0, 342.2832], [0, 535.9157, 235.5708], [0, 0, 1]])
+    Km = np.array(LEFT_MATRIX_TYPED)
     crit = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 1000, 1e-15)
     ref = cv2.undistortPoints(uv.reshape(-1, 1, 2), Km, np.array(D, float), P=Km, criteria=crit)
     return uv, ref.reshape(-1, 2)
@@ -202,7 +202,7 @@ ROWS_BEFORE_FAILURE = 10
 
 
 def test_a_write_failing_halfway_leaves_the_old_file_untouched(tmp_path, capsys, monkeypatch):
-    from lensdist import pointio
+    from lensdist.cli import pointio
 
     src = str(DATA / "left01_corners.csv")
     out = tmp_path / "ideal.csv"

@@ -7,6 +7,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from _fixtures import LEFT_YML
 
 import lensdist as ld
 from lensdist.cli import main
@@ -78,7 +79,7 @@ def test_convert_every_fixture_prints_its_fidelity(path, tmp_path, capsys):
 
 
 def test_exact_conversion_passes_and_a_lossy_one_is_refused(tmp_path, capsys):
-    src = EXAMPLES / "left_intrinsics.yml"
+    src = LEFT_YML
     out = tmp_path / "cameras.txt"
     # OpenCV's k1 k2 p1 p2 k3 is COLMAP's FULL_OPENCV exactly: no --force needed.
     assert main(["convert", str(src), "--to", "colmap", "-o", str(out)]) == 0
@@ -119,7 +120,7 @@ def test_formats_lists_the_table(capsys):
 
 
 def test_points_through_a_camera_file_equal_the_api(tmp_path, capsys):
-    src = EXAMPLES / "left_intrinsics.yml"
+    src = LEFT_YML
     pts = EXAMPLES / "left01_corners.csv"
     out = tmp_path / "ideal.npy"
     assert main(["undistort-points", str(pts), "--camera", str(src), "-o", str(out)]) == 0
@@ -135,7 +136,7 @@ def test_points_through_a_camera_file_equal_the_api(tmp_path, capsys):
     [
         (["info", "missing.yml"], "missing.yml"),
         (["convert", "missing.yml", "--to", "colmap"], "missing.yml"),
-        (["convert", str(EXAMPLES / "left_intrinsics.yml"), "--to", "nope"], "unknown format"),
+        (["convert", str(LEFT_YML), "--to", "nope"], "unknown format"),
         (["info", f"{ROOT / 'data' / 'formats' / 'opencv' / 'stereo_intrinsics.yml'}#M9"], "M9"),
         (["undistort-points", "x.csv", "--camera", "missing.yml"], "missing.yml"),
     ],

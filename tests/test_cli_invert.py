@@ -11,12 +11,11 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from _fixtures import LEFT_K_TYPED, LEFT_RADIAL_TYPED, LEFT_YML
 
 import lensdist as ld
 from lensdist.cli import main
 from lensdist.studies import drap
-
-EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 
 #: The issue's (and the README's) example: the D700 of Drap & Lefèvre, Table 1.
 D700_ARGS = [
@@ -70,8 +69,8 @@ def test_d700_json():
 def test_pixels_and_focal_length_mean_normalized_units(capsys):
     # OpenCV's sample camera, radial part, frame in pixels: the same as the API in
     # focal-normalized units, with a distortion model by default.
-    f, cx, cy = 535.9157, 342.2832, 235.5708
-    k = [-0.266373, -0.038589, 0.238392]
+    f, _, cx, cy = LEFT_K_TYPED
+    k = list(LEFT_RADIAL_TYPED)
     args = ["invert", "--k", *map(str, k), "--units", "px", "--frame", "640", "480"]
     args += ["--focal", str(f), "--center", str(cx), str(cy), "--order", "6"]
     assert main([*args, "--method", "fit", "--criterion", "minimax", "--json"]) == 0
@@ -242,11 +241,11 @@ def test_invert_into_a_closed_stdout_is_one_line():
 
 
 def test_mallon_plot_from_the_api_is_written_atomically(tmp_path, monkeypatch):
-    import lensdist.plots
+    import lensdist._plotting
     from lensdist.studies import mallon
 
     saved = []
-    monkeypatch.setattr(lensdist.plots, "save", lambda fig, path, **kw: saved.append(path))
+    monkeypatch.setattr(lensdist._plotting, "save", lambda fig, path, **kw: saved.append(path))
     mallon.plot([mallon.Row(-0.1, -0.05, 0.0, "eq5", 1e-4)], str(tmp_path / "fig.png"))
     assert saved == [str(tmp_path / "fig.png")]
 
@@ -257,7 +256,7 @@ def test_invert_takes_a_camera_file(capsys):
     the first pixel centre)."""
     import lensdist as ld
 
-    cam = ld.read(EXAMPLES / "left_intrinsics.yml")
+    cam = ld.read(LEFT_YML)
     k1, k2, p1, p2, k3 = cam.model.to_opencv()
     typed = [
         *("invert", "--k", repr(k1), repr(k2), repr(k3), "--p", repr(p1), repr(p2)),
@@ -267,7 +266,7 @@ def test_invert_takes_a_camera_file(capsys):
     typed += ["--center", repr(cam.cx + 0.5), repr(cam.cy + 0.5), "--method", "fit", "--json"]
     assert main(typed) == 0
     want = json.loads(capsys.readouterr().out)
-    argv = ["invert", "--camera", str(EXAMPLES / "left_intrinsics.yml")]
+    argv = ["invert", "--camera", str(LEFT_YML)]
     assert main([*argv, "--method", "fit", "--json"]) == 0
     got = json.loads(capsys.readouterr().out)
     assert got == want

@@ -16,6 +16,7 @@ from pathlib import Path
 import lensfunpy
 import numpy as np
 import pytest
+from _fixtures import DATA_FORMATS
 from hypothesis import given
 from hypothesis import strategies as st
 from PIL import Image, TiffImagePlugin
@@ -25,7 +26,7 @@ from lensdist.cli import main
 from lensdist.image.lensfun_photos import LensfunPhotos, PhotoLens, lensfun_photo_camera
 
 DB = str(Path(lensfunpy.__file__).parent / "db_files")
-DATA = Path(__file__).parent / "data" / "formats" / "lensfun"
+DATA = DATA_FORMATS / "lensfun"
 EF24105 = "Canon EF 24-105mm f/4L IS USM"  # calibrated at crop factors 1.0 and 1.611
 #: Lensfun stores crop factors as C floats: 1.611 reads back as 1.6109999418…
 FLOAT32_REL = 1e-6

@@ -18,6 +18,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from _fixtures import DATA_FORMATS, LEFT_YML_DATA
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.optimize import linprog
@@ -28,7 +29,7 @@ from lensdist.cli.convert import DEFAULT_MAX_ERROR
 from lensdist.formats import table
 from lensdist.formats.photomodeler import read_report
 
-DATA = Path(__file__).parent / "data" / "formats"
+DATA = DATA_FORMATS
 REPORT = DATA / "photomodeler" / "glimpse_tests_CalibrationReport.txt"
 #: The report's images (ezwelty/glimpse's tests read it at this size).
 D300 = (4288, 2848)
@@ -122,7 +123,7 @@ def test_the_d300_bridge_to_colmap_passes_too() -> None:
 def test_other_conversions_gain_where_least_squares_spends_the_corners() -> None:
     # OpenCV's sample camera in Kalibr's radtan (no k3): least squares 7.09 px max at a
     # corner, minimax 1.45 px (measured); its mean rises from 0.44 to 0.87 px.
-    left = ld.read(DATA / "opencv" / "left_intrinsics.yml")
+    left = ld.read(LEFT_YML_DATA)
     conv = ld.convert(left, "kalibr")
     assert conv.lsq is not None
     assert conv.fidelity.max_px < conv.lsq.max_px / 4
@@ -136,7 +137,7 @@ def test_other_conversions_gain_where_least_squares_spends_the_corners() -> None
 
 
 def test_an_exact_conversion_has_no_criterion_to_report() -> None:
-    left = ld.read(DATA / "opencv" / "left_intrinsics.yml")
+    left = ld.read(LEFT_YML_DATA)
     conv = ld.convert(left, "colmap")
     assert conv.exact and conv.lsq is None
     assert ld.convert(left, "colmap", criterion="lsq").camera == conv.camera
@@ -247,7 +248,7 @@ def test_cli_least_squares_is_refused_at_the_default_bar(
 
 def test_every_writable_format_takes_the_criterion() -> None:
     # The criterion travels to every format's representation: none refuses it.
-    cam = ld.read(DATA / "opencv" / "left_intrinsics.yml")
+    cam = ld.read(LEFT_YML_DATA)
     cam = replace(cam, model=ld.Brown.from_opencv([-0.27, 0.1, 1e-3, -3e-4, 0.0, 0.02, 0.0, 0.0]))
     cam = replace(cam, pixel_pitch_mm=(0.006, 0.006))
     for name, f in table().items():

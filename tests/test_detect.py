@@ -10,6 +10,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 import pytest
+from _fixtures import LEFT_YML
 
 import lensdist as ld
 
@@ -165,7 +166,7 @@ def test_target_points_layouts():
 
 def test_target_points_pair_with_the_left01_corners():
     d = ld.detect_chessboard(LEFT[0])
-    ideal = ld.read(ROOT / "examples" / "left_intrinsics.yml").undistort_pixels(d.points)
+    ideal = ld.read(LEFT_YML).undistort_pixels(d.points)
     obj = ld.target_points(d.pattern, 25.0)
     assert _homography_residual(obj, ideal) < HOMOGRAPHY_TOL_PX
     # A pairing off by one point breaks it by far more: the test can fail. (The board's

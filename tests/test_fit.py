@@ -9,6 +9,7 @@ import sys
 import numpy as np
 import pytest
 import scipy.linalg
+from _fixtures import LEFT_D_TYPED, LEFT_K_TYPED
 
 import lensdist as ld
 from lensdist.studies import grompone, mallon
@@ -109,7 +110,7 @@ def test_unknown_homography_is_found():
 def test_brown_and_kannala_brandt_are_linear_and_exact():
     rng = np.random.default_rng(3)
     x = rng.uniform(-0.6, 0.6, (2000, 2))
-    brown = ld.Brown.from_opencv([-0.266373, -0.038589, 0.001783, -0.000281, 0.238392])
+    brown = ld.Brown.from_opencv(LEFT_D_TYPED)
     res = ld.fit("brown", x, brown.distort(x), order=3)
     np.testing.assert_allclose(res.model.params, brown.params, rtol=1e-9, atol=1e-15)
     kb = ld.model("kannala_brandt", [-0.0139, 0.0478, -0.0467, 0.0093])
@@ -136,7 +137,7 @@ def test_fixed_size_families(name):
 
 
 def test_bad_input():
-    with pytest.raises(ValueError, match="unknown family"):
+    with pytest.raises(ValueError, match=r"^fit: unknown model 'nope'"):
         ld.fit("nope", U, U)
     with pytest.raises(ValueError, match="must match"):
         ld.fit("radial", U, U[:-1])
@@ -425,8 +426,8 @@ def test_refine_max_lowers_a_nonlinear_fit_and_leaves_round_off_alone():
 def test_convert_model_criterion():
     # OpenCV's sample camera (samples/data/left_intrinsics.yml), Brown of order 2 (no k3):
     # least squares D∞ 7.38 px, minimax 1.44 px (measured), D̄ 0.56 → 0.99 px.
-    f, cx, cy = 535.9157, 342.2832, 235.5708
-    left = ld.Brown.from_opencv([-0.266373, -0.038589, 0.001783, -0.000281, 0.238392])
+    f, _, cx, cy = LEFT_K_TYPED
+    left = ld.Brown.from_opencv(LEFT_D_TYPED)
     frame = ld.Frame(640 / f, 480 / f, center=(cx / f, cy / f), pixel_size=1 / f)
     lsq = ld.convert_model(left, "brown", frame, order=2)
     assert lsq.criterion == "lsq" and lsq.lsq_max_px is None
@@ -446,8 +447,8 @@ def test_convert_model_minimax_keeps_least_squares_where_the_refinement_is_worse
 
     convert_module = importlib.import_module("lensdist.convert")  # ld.convert is a function
 
-    f, cx, cy = 535.9157, 342.2832, 235.5708
-    left = ld.Brown.from_opencv([-0.266373, -0.038589, 0.001783, -0.000281, 0.238392])
+    f, _, cx, cy = LEFT_K_TYPED
+    left = ld.Brown.from_opencv(LEFT_D_TYPED)
     frame = ld.Frame(640 / f, 480 / f, center=(cx / f, cy / f), pixel_size=1 / f)
     lsq = ld.convert_model(left, "brown", frame, order=2)
     worse = ld.Brown(k=[0.0, 0.0])

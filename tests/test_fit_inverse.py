@@ -9,6 +9,7 @@ import sys
 import numpy as np
 import pytest
 import scipy.linalg
+from _fixtures import LEFT_D_TYPED, LEFT_K_TYPED
 from threadpoolctl import threadpool_info
 
 import lensdist as ld
@@ -124,8 +125,8 @@ def test_p32_eccentric_centre():
 
 def test_decentering_is_fitted_too():
     # OpenCV's sample camera (samples/data/left_intrinsics.yml) on its 640 × 480 frame.
-    f, cx, cy = 535.9157, 342.2832, 235.5708
-    m = ld.Brown.from_opencv([-0.266373, -0.038589, 0.001783, -0.000281, 0.238392])
+    f, _, cx, cy = LEFT_K_TYPED
+    m = ld.Brown.from_opencv(LEFT_D_TYPED)
     frame = ld.Frame(640 / f, 480 / f, center=(cx / f, cy / f), pixel_size=1 / f)
     lsq, rep = ld.fit_inverse(m, frame, 5)
     _, rep_mm = ld.fit_inverse(m, frame, 5, criterion="minimax")

@@ -18,6 +18,7 @@ from fractions import Fraction
 
 import numpy as np
 import pytest
+from _fixtures import LEFT_D_TYPED, LEFT_K_TYPED, LEFT_RADIAL_TYPED
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
@@ -41,7 +42,7 @@ TINY = 5e-324
 CAMERAS = {
     "d700": drap.D700_K,
     "p32": drap.P32_K,
-    "opencv-left": [-0.266373, -0.038589, 0.238392],
+    "opencv-left": list(LEFT_RADIAL_TYPED),
     "positive": [0.1, 0.2, 0.3, 0.4],
     "barrel": [-0.3, 0.1],
 }
@@ -276,8 +277,8 @@ def test_fit_inverse_decentering_is_scale_covariant(s):
     # as 1/s. The fit's decentering unknowns are ρ p; unscaled as ρ² p they came back ρ
     # times too small, and the residual depended on the unit (mean 0.136 px at s = 1,
     # 0.27 px at s = 4; now 0.049 px at both).
-    f, cx, cy = 535.9157, 342.2832, 235.5708
-    m = ld.Brown.from_opencv([-0.266373, -0.038589, 0.001783, -0.000281, 0.238392])
+    f, _, cx, cy = LEFT_K_TYPED
+    m = ld.Brown.from_opencv(LEFT_D_TYPED)
 
     def fitted(scale):
         ms = ld.Brown(

@@ -11,6 +11,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 import pytest
+from _fixtures import DATA_FORMATS
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -18,7 +19,7 @@ import lensdist as ld
 from lensdist.formats import FormatError, NotRepresentable
 from lensdist.formats._io import detect, dumps
 
-DATA = Path(__file__).parent / "data" / "formats" / "camodocal"
+DATA = DATA_FORMATS / "camodocal"
 PINHOLE = DATA / "VINS-Mono_euroc_config.yaml"
 KB = DATA / "VINS-Mono_realsense_fisheye_config.yaml"
 MEI = DATA / "VINS-Mono_3dm_config.yaml"

@@ -12,6 +12,7 @@ import cv2
 import numpy as np
 import pycolmap
 import pytest
+from _fixtures import DATA_FORMATS
 from hypothesis import given
 from hypothesis import strategies as st
 
@@ -33,7 +34,7 @@ from lensdist.formats.colmap import (
     write_images_binary,
 )
 
-DATA = Path(__file__).parent / "data" / "formats" / "colmap"
+DATA = DATA_FORMATS / "colmap"
 SAMPLES = sorted(DATA.glob("*_cameras.txt"))
 
 #: Two float64 evaluations of one formula (lensdist's core and numpy here, or OpenCV)
@@ -636,8 +637,8 @@ def test_malformed_binary(data: bytes, match: str, tmp_path: Path) -> None:
 @pytest.mark.parametrize(
     ("text", "match", "line"),
     [
-        ("1 SIMPLE_RADIAL 800 1200 2468.36 400 600\n", "takes 4 parameters", 1),
-        ("# c\n1 SIMPLE_RADIAL 800 1200 2468.36 400 600 -0.5 7\n", "takes 4 parameters", 2),
+        ("1 SIMPLE_RADIAL 800 1200 2468.36 400 600\n", "expected 4 parameters", 1),
+        ("# c\n1 SIMPLE_RADIAL 800 1200 2468.36 400 600 -0.5 7\n", "expected 4 parameters", 2),
         ("1 SIMPLE_RADIAL 800\n", "CAMERA_ID MODEL WIDTH HEIGHT", 1),
         ("1 PINHOLE_X 800 1200 1 2 3\n", "unknown camera model 'PINHOLE_X'", 1),
         ("1 SIMPLE_PINHOLE 800 1200 2468.36 4o0 600\n", "SIMPLE_PINHOLE cx: expected a number", 1),
@@ -681,7 +682,7 @@ def test_truncated_sample(tmp_path: Path) -> None:
     text = (DATA / "vork_blowtorch_cameras.txt").read_text()
     p = tmp_path / "cameras.txt"
     p.write_text(text[: text.index("0.206773")])
-    with pytest.raises(FormatError, match="takes 4 parameters") as e:
+    with pytest.raises(FormatError, match="expected 4 parameters") as e:
         ld.read_all(p)
     assert f"{p}:4:" in str(e.value)
 

@@ -4,11 +4,11 @@ none. The omni / ds / eucm projections need zoo models: tests/test_formats_kalib
 from __future__ import annotations
 
 from dataclasses import replace
-from pathlib import Path
 
 import cv2
 import numpy as np
 import pytest
+from _fixtures import DATA_FORMATS, LEFT_YML_DATA
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -16,11 +16,11 @@ import lensdist as ld
 from lensdist.formats import FormatError, NotRepresentable
 from lensdist.formats._io import detect, dumps
 
-DATA = Path(__file__).parent / "data" / "formats" / "kalibr"
+DATA = DATA_FORMATS / "kalibr"
 SAMPLES = sorted(DATA.glob("*.yaml"))
 EUROC = DATA / "open_vins_euroc_mav_kalibr_imucam_chain.yaml"
 T265 = DATA / "open_vins_rs_t265_kalibr_imucam_chain.yaml"
-STEREO = Path(__file__).parent / "data" / "formats" / "opencv" / "stereo_intrinsics.yml"
+STEREO = DATA_FORMATS / "opencv" / "stereo_intrinsics.yml"
 
 #: The same closed form evaluated in another order of operations (numpy, cv2): a few
 #: ulps of a ~1000 px coordinate.
@@ -157,7 +157,7 @@ def test_names_skew_and_convert(tmp_path):
     assert back["cam1"].model == conv["M2"].camera.model
     with pytest.raises(NotRepresentable, match="skew"):
         dumps(replace(stereo["M1"], skew=0.5, model=None), "kalibr")
-    left = ld.read(Path(__file__).parent / "data" / "formats" / "opencv" / "left_intrinsics.yml")
+    left = ld.read(LEFT_YML_DATA)
     fit = ld.convert(left, "kalibr")  # k3 ≠ 0: fitted, better than dropping k3
     assert not fit.exact and len(fit.camera.model.k) == 2
     dropped = replace(left, model=ld.Brown(k=left.model.k[:2], p=left.model.p))

@@ -10,13 +10,14 @@ from pathlib import Path
 
 import pytest
 import yaml
+from _fixtures import DATA_FORMATS
 
 import lensdist as ld
 from lensdist.formats import opencv
 from lensdist.formats._base import FormatError
 from lensdist.formats.colmap import camera_from_colmap
 
-DATA = Path(__file__).parent / "data" / "formats"
+DATA = DATA_FORMATS
 ROW = "OPENCV 4000 3000 3101.25 3100.5 2000.5 1500.5 -0.1215 0.0367 0.00021 -0.00034"
 
 
@@ -82,6 +83,13 @@ def _pyyaml_tree(text: str, path: Path):
 
 def _shape(x):
     if isinstance(x, opencv.Map):
+        if x.tag == "opencv-matrix" and isinstance(x.get("data"), opencv.Seq):
+            # A plain file's matrix data are floats already (formats/_opencv_plain.py):
+            # the same values as the parser's text.
+            data = x["data"]
+            items = [(k, x.key_lines[k], _shape(v)) for k, v in x.items() if k != "data"]
+            items.append(("data", x.key_lines["data"], ("seq", data.line, list(map(float, data)))))
+            return ("map", x.line, x.tag, items)
         return ("map", x.line, x.tag, [(k, x.key_lines[k], _shape(v)) for k, v in x.items()])
     if isinstance(x, opencv.Seq):
         return ("seq", x.line, [_shape(v) for v in x])

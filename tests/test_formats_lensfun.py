@@ -11,6 +11,7 @@ import cv2
 import lensfunpy
 import numpy as np
 import pytest
+from _fixtures import DATA_FORMATS
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -18,7 +19,7 @@ import lensdist as ld
 from lensdist.formats import lensfun as lf
 from lensdist.formats._io import dumps
 
-DATA = Path(__file__).parent / "data" / "formats" / "lensfun"
+DATA = DATA_FORMATS / "lensfun"
 PENTAX_V1 = DATA / "slr-pentax.v1.excerpt.xml"
 PENTAX_V2 = DATA / "slr-pentax.v2.excerpt.xml"
 CANON_V1 = DATA / "compact-canon.v1.excerpt.xml"

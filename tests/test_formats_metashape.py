@@ -8,6 +8,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 import pytest
+from _fixtures import DATA_FORMATS
 from hypothesis import given
 from hypothesis import strategies as st
 
@@ -15,7 +16,7 @@ import lensdist as ld
 from lensdist.formats import _io
 from lensdist.formats.metashape import metashape_image_cameras
 
-DATA = Path(__file__).parent / "data" / "formats" / "metashape"
+DATA = DATA_FORMATS / "metashape"
 STANDALONE = sorted(DATA.glob("hwiyoung_*_calib_*.xml"))
 
 #: Two double-precision evaluations of the same formula (ours through the core, the

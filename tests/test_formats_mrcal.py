@@ -4,11 +4,11 @@ from __future__ import annotations
 
 import ast
 from dataclasses import replace
-from pathlib import Path
 
 import cv2
 import numpy as np
 import pytest
+from _fixtures import DATA_FORMATS, LEFT_YML_DATA
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -16,7 +16,7 @@ import lensdist as ld
 from lensdist.formats import FormatError, NotRepresentable
 from lensdist.formats._io import detect, dumps
 
-DATA = Path(__file__).parent / "data" / "formats" / "mrcal"
+DATA = DATA_FORMATS / "mrcal"
 CAM0 = DATA / "cam0.opencv8.cameramodel"
 REF = DATA / "reference.opencv4.cameramodel"
 FIG = DATA / "figueroa-opencv8-0.excerpt.cameramodel"
@@ -110,7 +110,7 @@ def test_region_kept_while_unchanged_optimization_inputs_dropped(tmp_path):
 
 
 def test_smallest_model_written(tmp_path):
-    left = ld.read(Path(__file__).parent / "data" / "formats" / "opencv" / "left_intrinsics.yml")
+    left = ld.read(LEFT_YML_DATA)
     conv = ld.convert(left, "mrcal")
     assert conv.exact
     assert "'LENSMODEL_OPENCV5'" in dumps(conv.camera, "mrcal")

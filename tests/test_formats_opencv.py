@@ -8,6 +8,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 import pytest
+from _fixtures import DATA_FORMATS, LEFT_YML
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -15,10 +16,10 @@ import lensdist as ld
 from lensdist.formats import FormatError, NotRepresentable
 from lensdist.formats._io import detect, dumps
 
-DATA = Path(__file__).parent / "data" / "formats" / "opencv"
+DATA = DATA_FORMATS / "opencv"
 LEFT = DATA / "left_intrinsics.yml"
 STEREO = DATA / "stereo_intrinsics.yml"
-EXAMPLE = Path(__file__).parent.parent / "examples" / "left_intrinsics.yml"
+EXAMPLE = LEFT_YML
 EXT = {"opencv-yaml": ".yml", "opencv-xml": ".xml", "opencv-json": ".json"}
 
 #: cv2.projectPoints and lensdist evaluate the same closed form in a different order of

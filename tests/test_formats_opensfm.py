@@ -12,6 +12,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 import pytest
+from _fixtures import DATA_FORMATS
 from hypothesis import given
 from hypothesis import strategies as st
 
@@ -20,7 +21,7 @@ from lensdist.formats import FormatError, NotRepresentable, get
 from lensdist.formats._io import detect, dumps
 from lensdist.formats.opensfm import TYPES, camera_from_opensfm, opensfm_object
 
-DATA = Path(__file__).parent / "data" / "formats" / "opensfm"
+DATA = DATA_FORMATS / "opensfm"
 SAMPLE = DATA / "berlin_reconstruction_cameras.excerpt.json"
 NAME = "apple iphone 4s back camera 4.28mm f/2.4"
 

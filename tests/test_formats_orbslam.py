@@ -13,6 +13,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 import pytest
+from _fixtures import DATA_FORMATS
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -20,7 +21,7 @@ import lensdist as ld
 from lensdist.formats import FormatError, NotRepresentable
 from lensdist.formats._io import detect, dumps
 
-DATA = Path(__file__).parent / "data" / "formats" / "orbslam"
+DATA = DATA_FORMATS / "orbslam"
 TUM1 = DATA / "ORB_SLAM2_Monocular_TUM1.yaml"
 EUROC2 = DATA / "ORB_SLAM2_Stereo_EuRoC.yaml"
 EUROC3_OLD = DATA / "ORB_SLAM3_Monocular_EuRoC_old.yaml"

@@ -8,6 +8,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from _fixtures import DATA_FORMATS
 from hypothesis import given
 from hypothesis import strategies as st
 
@@ -15,7 +16,7 @@ import lensdist as ld
 from lensdist.formats import _io
 from lensdist.formats.photomodeler import camera_from_values, read_report
 
-DATA = Path(__file__).parent / "data" / "formats" / "photomodeler"
+DATA = DATA_FORMATS / "photomodeler"
 REPORT = DATA / "glimpse_tests_CalibrationReport.txt"
 #: The report's Nikon D300 images (ezwelty/glimpse's tests read the report with this size).
 D300 = (4288, 2848)
@@ -127,13 +128,7 @@ def test_bridge_d300_metashape_opencv_photomodeler() -> None:
 
 
 def test_bridge_metashape_to_photomodeler_and_back() -> None:
-    cams = ld.read_all(
-        Path(__file__).parent
-        / "data"
-        / "formats"
-        / "metashape"
-        / "hwiyoung_MappingLocalization_cameras.xml"
-    )
+    cams = ld.read_all(DATA_FORMATS / "metashape" / "hwiyoung_MappingLocalization_cameras.xml")
     ms = cams["train_L"]  # has a pixel pitch (pixel_width 0.00645 mm)
     pm = ld.convert(ms, "photomodeler")
     assert not pm.exact and pm.camera.model.direction == "correction"

@@ -10,6 +10,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 import pytest
+from _fixtures import DATA_FORMATS
 from hypothesis import given
 from hypothesis import strategies as st
 
@@ -17,7 +18,7 @@ import lensdist as ld
 from lensdist.formats import _io
 from lensdist.formats.pix4d import camera_from_cam_values, pix4d_image_cameras
 
-DATA = Path(__file__).parent / "data" / "formats" / "pix4d"
+DATA = DATA_FORMATS / "pix4d"
 CAM = DATA / "easyidp_maize_pix4d_calibrated_internal_camera_parameters.cam"
 TXT = DATA / "easyidp_maize_calibrated_camera_parameters_EXCERPT.txt"
 

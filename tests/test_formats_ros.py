@@ -3,11 +3,11 @@
 from __future__ import annotations
 
 from dataclasses import replace
-from pathlib import Path
 
 import cv2
 import numpy as np
 import pytest
+from _fixtures import DATA_FORMATS, LEFT_YML_DATA
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -15,7 +15,7 @@ import lensdist as ld
 from lensdist.formats import FormatError
 from lensdist.formats._io import detect, dumps
 
-DATA = Path(__file__).parent / "data" / "formats" / "ros"
+DATA = DATA_FORMATS / "ros"
 SAMPLES = sorted(DATA.glob("*.yaml"))
 AELLA = DATA / "aellaboudy_calibration-exercise_ost.yaml"
 TUI = DATA / "tui-abdul_lidar_cam_calib_ost.yaml"
@@ -138,7 +138,7 @@ def test_defaults_and_empty_d(tmp_path):
 
 
 def test_convert():
-    left = ld.read(Path(__file__).parent / "data" / "formats" / "opencv" / "left_intrinsics.yml")
+    left = ld.read(LEFT_YML_DATA)
     conv = ld.convert(left, "ros")
     assert conv.exact and conv.camera.model == left.model and conv.camera.convention == "ros"
     fish = ld.Camera(

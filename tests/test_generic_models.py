@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from _fixtures import LEFT_D_TYPED
 from hypothesis import given
 from hypothesis import strategies as st
 
@@ -151,7 +152,7 @@ def test_non_finite_input_is_nan_and_counted(name, label, model, radius):
 
 
 def test_any_leading_shape():
-    m = ld.Brown.from_opencv([-0.266373, -0.038589, 0.001783, -0.000281, 0.238392])
+    m = ld.Brown.from_opencv(LEFT_D_TYPED)
     x = np.random.default_rng(0).uniform(-0.5, 0.5, (3, 4, 5, 2))
     d, info = m.distort(x, return_info=True)
     assert d.shape == x.shape and info.status.shape == (3, 4, 5)

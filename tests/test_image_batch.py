@@ -11,14 +11,15 @@ from pathlib import Path
 import numpy as np
 import pycolmap
 import pytest
+from _fixtures import DATA
 
 import lensdist as ld
+import lensdist.image._task as task
 import lensdist.image.batch as batch
 from lensdist.cli import main
 from lensdist.cli.undistort_images import EXIT_FAILED_IMAGES
 from lensdist.formats.metashape import metashape_image_cameras
 
-DATA = Path(__file__).parent / "data"
 W, H = 64, 48
 #: A small camera with strong barrel distortion, so that undistortion moves every pixel.
 CAM = ld.Camera((W, H), 60.0, 60.0, 31.5, 23.5, model=ld.Brown(k=[-0.25, 0.05]), name="small")
@@ -124,7 +125,7 @@ def test_rerun_skips_and_a_subset_run_resumes(tmp_path):
 def test_interrupted_batch_resumes_to_the_same_files(tmp_path, monkeypatch):
     images = make_images(tmp_path / "in", 5)
     ld.undistort_images(images, CAM, tmp_path / "whole", jobs=1)
-    real = batch.write_image
+    real = task.write_image
     calls = {"n": 0}
 
     def interrupt_after_two(path, array, meta=None, **kw):
@@ -133,11 +134,11 @@ def test_interrupted_batch_resumes_to_the_same_files(tmp_path, monkeypatch):
         calls["n"] += 1
         real(path, array, meta, **kw)
 
-    monkeypatch.setattr(batch, "write_image", interrupt_after_two)
+    monkeypatch.setattr(task, "write_image", interrupt_after_two)
     with pytest.raises(KeyboardInterrupt):
         ld.undistort_images(images, CAM, tmp_path / "resumed", jobs=1)
     assert sorted(contents(tmp_path / "resumed")) == ["camera.yml", "img00.png", "img01.png"]
-    monkeypatch.setattr(batch, "write_image", real)
+    monkeypatch.setattr(task, "write_image", real)
     r = ld.undistort_images(images, CAM, tmp_path / "resumed", jobs=3)
     assert len(r.skipped) == 2 and len(r.written) == 3
     assert contents(tmp_path / "resumed") == contents(tmp_path / "whole")
@@ -149,7 +150,7 @@ def test_interrupted_batch_resumes_to_the_same_files(tmp_path, monkeypatch):
 def test_interrupt_on_threads_leaves_only_whole_files(tmp_path, monkeypatch):
     images = make_images(tmp_path / "in", 6)
     ld.undistort_images(images, CAM, tmp_path / "whole")
-    real = batch.write_image
+    real = task.write_image
     calls = {"n": 0}
 
     def interrupt_third(path, array, meta=None, **kw):
@@ -158,14 +159,14 @@ def test_interrupt_on_threads_leaves_only_whole_files(tmp_path, monkeypatch):
             raise KeyboardInterrupt
         real(path, array, meta, **kw)
 
-    monkeypatch.setattr(batch, "write_image", interrupt_third)
+    monkeypatch.setattr(task, "write_image", interrupt_third)
     with pytest.raises(KeyboardInterrupt):
         ld.undistort_images(images, CAM, tmp_path / "cut", jobs=2)
     whole = contents(tmp_path / "whole")
     cut = contents(tmp_path / "cut")
     # Whatever finished is complete and right; nothing half-written or temporary is left.
     assert 1 <= len(cut) < len(whole) and all(whole[n] == b for n, b in cut.items())
-    monkeypatch.setattr(batch, "write_image", real)
+    monkeypatch.setattr(task, "write_image", real)
     r = ld.undistort_images(images, CAM, tmp_path / "cut", jobs=2)
     assert len(r.skipped) == len(cut) - 1 and contents(tmp_path / "cut") == whole
 

@@ -267,7 +267,7 @@ def test_a_batch_refuses_an_image_of_another_size_from_its_header(tmp_path, monk
     (tmp_path / "in").mkdir()
     (tmp_path / "in" / "big.png").write_bytes(png_header(BIG, BIG))
     monkeypatch.setattr(files, "read_image", _refuse)
-    monkeypatch.setattr(ld.image.batch, "read_image", _refuse)
+    monkeypatch.setattr(ld.image._task, "read_image", _refuse)  # the batch's task (issue #22)
     r = ld.undistort_images(tmp_path / "in", CAM, tmp_path / "out")
     [(source, why)] = r.failed
     assert why == f"{source}: the image is 12000 × 12000 pixels but the camera is {W} × {H}"

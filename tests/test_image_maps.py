@@ -4,14 +4,12 @@ counting, other output cameras and thread independence."""
 from __future__ import annotations
 
 from dataclasses import replace
-from pathlib import Path
 
 import numpy as np
 import pytest
+from _fixtures import LEFT_YML
 
 import lensdist as ld
-
-ROOT = Path(__file__).resolve().parent.parent
 
 #: A float32 map rounds a position of a few hundred pixels to ~3e-5 px; this bounds it.
 FLOAT32_TOL_PX = 1e-4
@@ -21,7 +19,7 @@ OPENCV_TOL_PX = 1e-3
 
 
 def opencv_camera() -> ld.Camera:
-    return ld.read(ROOT / "examples" / "left_intrinsics.yml")
+    return ld.read(LEFT_YML)
 
 
 def correction_camera() -> ld.Camera:

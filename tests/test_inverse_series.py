@@ -10,6 +10,7 @@ from fractions import Fraction
 import numpy as np
 import pytest
 import sympy
+from _fixtures import LEFT_RADIAL_TYPED
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -188,7 +189,7 @@ def _series_error(k, rp, order):
 #: 60 terms it is below (0.64)^60 ≈ 2e-12 of the radius.
 @pytest.mark.parametrize(
     "k",
-    [D700_K, P32_K, [-0.266373, -0.038589, 0.238392], [0.1, 0.2, 0.3, 0.4], [-0.3, 0.1]],
+    [D700_K, P32_K, list(LEFT_RADIAL_TYPED), [0.1, 0.2, 0.3, 0.4], [-0.3, 0.1]],
     ids=["d700", "p32", "opencv-left", "positive", "barrel"],
 )
 def test_series_converges_inside_and_diverges_outside(k):

@@ -14,6 +14,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 import pytest
+from _fixtures import LEFT_YML
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -210,7 +211,7 @@ def assert_roi(cam: ld.Camera, new: ld.Camera, region: ld.ValidRegion) -> None:
 
 
 def opencv_camera() -> ld.Camera:
-    return ld.read(ROOT / "examples" / "left_intrinsics.yml")
+    return ld.read(LEFT_YML)
 
 
 def barrel_camera() -> ld.Camera:

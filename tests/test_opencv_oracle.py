@@ -6,6 +6,7 @@ from __future__ import annotations
 import cv2
 import numpy as np
 import pytest
+from _fixtures import LEFT_D, LEFT_K, LEFT_SIZE
 
 import lensdist as ld
 
@@ -29,17 +30,7 @@ CAMERAS = {
         (752, 480),
     ),
     # OpenCV samples/data/left_intrinsics.yml.
-    "opencv-left-5": (
-        [
-            -0.26637260909660682,
-            -0.038588898922304653,
-            0.0017831947042852964,
-            -0.00028122100441115472,
-            0.23839153080878486,
-        ],
-        [535.91573396163199, 535.91573396163199, 342.28315473308373, 235.57082909788173],
-        (640, 480),
-    ),
+    "opencv-left-5": (list(LEFT_D), list(LEFT_K), LEFT_SIZE),
     # An Azure Kinect colour camera's factory calibration (ROS camera_info,
     # distortion_model rational_polynomial).
     "kinect-8": (

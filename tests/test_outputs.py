@@ -16,18 +16,17 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from _fixtures import DATA, LEFT_YML_DATA
 
 import lensdist as ld
 from lensdist._atomic import SameFileError, atomic_write, refuse_same_file, writes_in_place
 from lensdist.cli import main
 
-ROOT = Path(__file__).parent.parent
 #: Where the lensdist under test was imported from (the source tree with its built core,
 #: or site-packages after pip install: a clean clone's python/ has no core), for the
 #: child processes.
 PACKAGE_ROOT = str(Path(ld.__file__).resolve().parent.parent)
-DATA = Path(__file__).parent / "data"
-CAMERA = DATA / "formats" / "opencv" / "left_intrinsics.yml"
+CAMERA = LEFT_YML_DATA
 KALIBR = DATA / "formats" / "kalibr" / "open_vins_rs_t265_kalibr_imucam_chain.yaml"
 POINTS = DATA / "left01_corners.csv"
 #: The rows of left01_corners.csv (9 × 6 chessboard corners).

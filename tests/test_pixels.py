@@ -4,14 +4,15 @@ from __future__ import annotations
 
 import cv2
 import numpy as np
+from _fixtures import LEFT_D_TYPED, LEFT_MATRIX_TYPED
 
 import lensdist as ld
 
 #: Both sides converge to round-off in pixels (f ≈ 536 px).
 AGREE_PX = 1e-9
 
-K = np.array([[535.9157, 0.0, 342.2832], [0.0, 535.9157, 235.5708], [0.0, 0.0, 1.0]])
-D = [-0.266373, -0.038589, 0.001783, -0.000281, 0.238392]
+K = np.array(LEFT_MATRIX_TYPED)
+D = list(LEFT_D_TYPED)
 
 
 def _uv():

@@ -12,6 +12,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 import pytest
+from _fixtures import LEFT_YML
 
 import lensdist as ld
 from lensdist.calib import _plumb_families as fam
@@ -215,7 +216,7 @@ def test_straightness_by_hand():
 
 
 def test_straightness_through_a_camera_is_its_undistortion():
-    cam = ld.read(ROOT / "examples" / "left_intrinsics.yml")
+    cam = ld.read(LEFT_YML)
     lines = _left_lines()[:15]
     by_camera = ld.straightness(lines, cam)
     by_hand = ld.straightness([cam.undistort_pixels(x) for x in lines])
@@ -281,7 +282,7 @@ def test_fit_refusals():
         ld.fit_plumb_line(lines, "polynomial", 1)
     with pytest.raises(ValueError, match="not powers of a length"):
         ld.fit_plumb_line(lines, "kannala_brandt", 2)
-    with pytest.raises(ValueError, match="unknown family"):
+    with pytest.raises(ValueError, match=r"^fit_plumb_line: unknown model 'spline'"):
         ld.fit_plumb_line(lines, "spline")
     with pytest.raises(ValueError, match=r"lines fix it at 1\.0"):
         ld.fit_plumb_line(lines, "radial", 2, init=[1.1, 0.0, 0.0])
@@ -404,7 +405,7 @@ def test_left_images_straightened_as_well_as_by_opencvs_calibration():
     calibrated = ld.Camera(
         (640, 480), k[0, 0], k[1, 1], k[0, 2], k[1, 2], model=ld.Brown.from_opencv(dist)
     )
-    sample = ld.read(ROOT / "examples" / "left_intrinsics.yml")
+    sample = ld.read(LEFT_YML)
     before = ld.straightness(lines)
     by_calibration = ld.straightness(lines, calibrated)
     by_sample = ld.straightness(lines, sample)

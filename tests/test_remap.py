@@ -4,16 +4,13 @@ strides, threads and bad input."""
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import cv2
 import numpy as np
 import pytest
+from _fixtures import LEFT_YML
 
 import lensdist as ld
 from lensdist.image.remap import BORDERS, INTERPOLATIONS
-
-ROOT = Path(__file__).resolve().parent.parent
 
 #: cv2.remap and lensdist compute the kernels' weights and sums in different arithmetic
 #: (the order of the sums, OpenCV's fixed-point weights for 8-bit images) and round the
@@ -30,7 +27,7 @@ KEYS_GAIN = 5.0
 
 
 def camera() -> ld.Camera:
-    return ld.read(ROOT / "examples" / "left_intrinsics.yml")
+    return ld.read(LEFT_YML)
 
 
 def noise(shape: tuple[int, ...], dtype: type, seed: int = 0) -> np.ndarray:

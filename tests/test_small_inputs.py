@@ -15,14 +15,15 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from _fixtures import LEFT_YML
 
 import lensdist as ld
 from lensdist import _core
 from lensdist.cli import main
-from lensdist.pointio import PointFileError, read_points
+from lensdist.cli.pointio import PointFileError, read_points
 
 ROOT = Path(__file__).parent.parent
-CAMERA = str(ROOT / "examples" / "left_intrinsics.yml")
+CAMERA = str(LEFT_YML)
 CORNERS = ROOT / "examples" / "left01_corners.csv"
 MODEL = ld.Brown(k=[-0.2, 0.05], p=[1e-3, -5e-4])
 K = np.array([[500.0, 0.0, 320.0], [0.0, 510.0, 240.0], [0.0, 0.0, 1.0]])

@@ -5,12 +5,13 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from _fixtures import LEFT_D_TYPED, LEFT_K_TYPED
 
 import lensdist as ld
 
 #: OpenCV's sample camera (samples/data/left_intrinsics.yml) on its 640 × 480 frame.
-F, CX, CY = 535.9157, 342.2832, 235.5708
-LEFT = ld.Brown.from_opencv([-0.266373, -0.038589, 0.001783, -0.000281, 0.238392])
+F, _, CX, CY = LEFT_K_TYPED
+LEFT = ld.Brown.from_opencv(LEFT_D_TYPED)
 FRAME = ld.Frame(640 / F, 480 / F, center=(CX / F, CY / F), pixel_size=1 / F)
 
 

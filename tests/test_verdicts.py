@@ -11,6 +11,7 @@ import re
 
 import numpy as np
 import pytest
+from _fixtures import LEFT_D_TYPED, LEFT_MATRIX_TYPED
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
@@ -243,7 +244,7 @@ def test_ma8_closed_form_falls_back_to_newton_inside_the_domain():
 
 
 def test_a_point_gets_the_same_bits_alone_and_in_any_batch():
-    m = ld.Brown.from_opencv([-0.266373, -0.038589, 0.001783, -0.000281, 0.238392])
+    m = ld.Brown.from_opencv(LEFT_D_TYPED)
     rng = np.random.default_rng(54)
     q = rng.uniform(-0.6, 0.6, (54, 2))
     batch, info = m.undistort(q, return_info=True)
@@ -258,8 +259,8 @@ def test_a_point_gets_the_same_bits_alone_and_in_any_batch():
 
 def test_left01_corners_take_as_many_steps_alone_as_in_the_file():
     uv = np.loadtxt("tests/data/left01_corners.csv", delimiter=",", skiprows=3)
-    K = [[535.9157, 0, 342.2832], [0, 535.9157, 235.5708], [0, 0, 1]]
-    m = ld.Brown.from_opencv([-0.266373, -0.038589, 0.001783, -0.000281, 0.238392])
+    K = LEFT_MATRIX_TYPED
+    m = ld.Brown.from_opencv(LEFT_D_TYPED)
     out, info = ld.undistort_pixels(uv, K, m, return_info=True)
     for i in range(len(uv)):
         one, i1 = ld.undistort_pixels(uv[i : i + 1], K, m, return_info=True)

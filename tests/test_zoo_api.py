@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from _fixtures import LEFT_D_TYPED, LEFT_RADIAL_TYPED
 
 import lensdist as ld
 from lensdist import _core
@@ -27,8 +28,8 @@ def test_model_builds_from_a_parameter_vector():
     assert m.layout() == {"a": 15, "b": 15}
     assert m.param_names[:3] == ("a1", "a2", "a3")
     # Five values are k1 k2 k3 p1 p2, the core's order (OpenCV's goes through from_opencv).
-    b = ld.model("brown", [-0.266373, -0.038589, 0.238392, 0.001783, -0.000281])
-    assert isinstance(b, ld.Brown) and b.k == (-0.266373, -0.038589, 0.238392)
+    b = ld.model("brown", [*LEFT_RADIAL_TYPED, *LEFT_D_TYPED[2:4]])
+    assert isinstance(b, ld.Brown) and b.k == LEFT_RADIAL_TYPED
     fov = ld.model("fov", [1.0, 0.5, 0.1])
     assert fov.param_names == ("k0", "omega", "k2")
     assert fov.param_units == ("L^-0", "rad", "L^-2")  # ω: the view angle at r = 1
@@ -39,7 +40,7 @@ def test_model_builds_from_a_parameter_vector():
     [
         ("nope", [1.0], "unknown model"),
         ("polynomial", [0.0] * 7, "not 2"),
-        ("ma8", [1.0, 2.0], "exactly 3"),
+        ("ma8", [1.0, 2.0], "^ma8: expected 3 parameters, got 2$"),
         ("division", [0.0, 1.0], "d0 must not be 0"),
         ("fov", [1.0, 0.0], "ω must not be 0"),
         ("radial", [1.0, float("nan")], r"params\[1\] is nan"),
@@ -129,7 +130,7 @@ CENTER = (0.125, -0.0625)
 
 
 def test_brown_params_are_the_core_order_and_counts_name_their_layout():
-    m = ld.Brown.from_opencv([-0.266373, -0.038589, 0.001783, -0.000281, 0.238392])
+    m = ld.Brown.from_opencv(LEFT_D_TYPED)
     assert m.name == "brown" and ld.model("brown", m.params) == m
     assert ld.model("brown", m.params).to_opencv() == m.to_opencv()
     d700 = ld.model("brown", [1.532e-4, -9.656e-8, 7.245e-11], direction="correction")
@@ -138,7 +139,7 @@ def test_brown_params_are_the_core_order_and_counts_name_their_layout():
     assert ld.model("brown", metashape.params, layout={"k": 4, "p": 4}) == metashape
     with pytest.raises(ValueError, match=r"layout of 7 parameters is ambiguous; give layout="):
         ld.model("brown", [0.0] * 7)
-    with pytest.raises(ValueError, match=r"takes 8 parameters, got 5"):
+    with pytest.raises(ValueError, match=r"expected 8 parameters, got 5"):
         ld.model("brown", [0.0] * 5, layout={"k": 4, "p": 4})
     with pytest.raises(ValueError, match=r"unknown groups \['q'\]"):
         ld.model("brown", [0.0] * 5, layout={"k": 3, "q": 2})

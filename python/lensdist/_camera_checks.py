@@ -22,7 +22,7 @@ from __future__ import annotations
 import math
 import re
 import sys
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -248,3 +248,57 @@ def _short(v: object) -> str:
     """A value for a message, cut short (a 309-digit width is not worth printing)."""
     t = repr(v)
     return t if len(t) <= 80 else t[:60] + f"… ({len(t)} characters)"
+
+
+#: How far inside each bound :func:`frames_pass` stays: NumPy's ``hypot`` and ``log`` may
+#: round differently from ``math``'s by an ulp, so a row within this (relative) margin of a
+#: bound is left to :func:`check_frame` itself rather than judged by the array version.
+_ARRAY_MARGIN = 1e-9
+
+
+def frames_pass(
+    size: tuple[Any, Any],
+    fx: Any,
+    fy: Any,
+    cx: Any,
+    cy: Any,
+    terms: tuple[int, tuple[int, ...]] | None,
+    params: Any,
+) -> Any:
+    """The rows of many cameras that certainly pass ``Camera.__post_init__``'s checks, as a
+    boolean array: a reader of a file of many cameras (COLMAP's 700,000) checks them in
+    arrays instead of one camera at a time.
+
+    Every camera is normalized, unskewed, with no centre of distortion, of one model
+    layout: ``terms`` is the layout's (top power, power of each parameter) as
+    :func:`_terms` finds it (``None``: no model), ``params`` an (N, n) array of its
+    parameters. It is the same arithmetic as :func:`check_size` and :func:`check_frame`,
+    kept ``_ARRAY_MARGIN`` inside every bound, so a row it passes passes them; a row it
+    does not is for the reader to make with ``ld.Camera``, which refuses it with the one
+    wording (or, at a bound, accepts it)."""
+    w = np.asarray(size[0], np.float64)
+    h = np.asarray(size[1], np.float64)
+    fx, fy, cx, cy = (np.asarray(v, np.float64) for v in (fx, fy, cx, cy))
+    params = np.asarray(params, np.float64)
+    ok = (w >= 1) & (w <= MAX_SIZE_PX) & (h >= 1) & (h <= MAX_SIZE_PX)
+    with np.errstate(all="ignore"):
+        ok &= np.isfinite(fx) & np.isfinite(fy) & np.isfinite(cx) & np.isfinite(cy)
+        ok &= (fx > 0) & (fy > 0)
+        if params.size:
+            ok &= np.isfinite(params).all(axis=1)
+        far = MAX_PRINCIPAL_OFFSET_PX * (1 - _ARRAY_MARGIN)
+        ok &= (np.abs(cx - (w - 1) / 2) <= far) & (np.abs(cy - (h - 1) / 2) <= far)
+        # check_frame's corners, unskewed: x = du / fx, y = dv / fy.
+        rx = np.maximum(np.abs(-0.5 - cx), np.abs(w - 0.5 - cx)) / fx
+        ry = np.maximum(np.abs(-0.5 - cy), np.abs(h - 0.5 - cy)) / fy
+        r = np.hypot(rx, ry)
+        ok &= (r >= _MIN_R * (1 + _ARRAY_MARGIN)) & (r <= _MAX_R * (1 - _ARRAY_MARGIN))
+        if terms is not None:
+            top, powers = terms
+            log_r = np.log(r) * top
+            slack = _ARRAY_MARGIN * abs(_LOG_DBL_MIN)
+            ok &= (log_r >= _LOG_DBL_MIN + slack) & (log_r <= _LOG_DBL_MAX - slack)
+            for j, p in enumerate(powers):
+                size_at_corner = np.abs(params[:, j]) * r ** float(-p)
+                ok &= size_at_corner <= MAX_TERM * (1 - _ARRAY_MARGIN)
+    return ok & np.isfinite(r)

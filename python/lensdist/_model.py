@@ -87,7 +87,9 @@ class Model:
         try:
             kernel = _core.CoreModel(*spec)
         except (ValueError, OverflowError) as e:
-            raise ValueError(f"{type(self).__name__}: {e}") from None
+            # The core's message names the model and the group at fault, in the user's
+            # terms; the Python class (Brown, RegistryModel) is no concern of theirs.
+            raise ValueError(str(e)) from None
         object.__setattr__(self, "_kernel", kernel)
         # The names and units depend on the family, direction and layout only: asked of the
         # core once per layout, not once per model (a file of many cameras makes many).

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any, ClassVar
 
@@ -11,6 +11,7 @@ from numpy.typing import NDArray
 
 from ._arrays import as_coeffs
 from ._model import Model, check_direction
+from .model.family import family_of
 
 #: Lengths of an OpenCV distortion vector.
 OPENCV_LENGTHS = (4, 5, 8, 12, 14)
@@ -20,16 +21,11 @@ GROUPS = ("k", "d", "p", "s", "tilt")
 
 #: The layout ``ld.model("brown", params)`` reads from the count alone: OpenCV's vector
 #: lengths as the same groups in the core's order, and 1 to 3 values as a purely radial
-#: model (PhotoModeler's and Drap & Lefèvre's k1..k3). Any other layout needs ``layout=``.
+#: model (PhotoModeler's and Drap & Lefèvre's k1..k3); the Rust registry's table
+#: (``registry::INFERRED_LAYOUTS``, via ``lensdist.model.family``). Any other layout
+#: needs ``layout=``.
 INFERRED_LAYOUTS: dict[int, dict[str, int]] = {
-    1: {"k": 1},
-    2: {"k": 2},
-    3: {"k": 3},
-    4: {"k": 2, "p": 2},
-    5: {"k": 3, "p": 2},
-    8: {"k": 3, "d": 3, "p": 2},
-    12: {"k": 3, "d": 3, "p": 2, "s": 4},
-    14: {"k": 3, "d": 3, "p": 2, "s": 4, "tilt": 2},
+    n: dict(layout) for n, layout in family_of("brown").inferred
 }
 
 
@@ -120,8 +116,10 @@ class Brown(Model):
         c = as_coeffs(params, "brown params")
         counts = infer_layout(len(c)) if layout is None else full_layout(layout)
         if sum(counts.values()) != len(c):
+            given = {g: n for g, n in counts.items() if n}
             raise ValueError(
-                f"brown: layout {counts} takes {sum(counts.values())} parameters, got {len(c)}"
+                f"brown: expected {sum(counts.values())} parameters, got {len(c)} "
+                f"(the layout {given})"
             )
         groups: dict[str, tuple[float, ...]] = {}
         i = 0
@@ -172,6 +170,30 @@ class Brown(Model):
             if not any(full[n:]):
                 return tuple(full[:n])
         return tuple(full)
+
+
+def _browns_like(proto: Brown, rows: Iterable[tuple[tuple[float, ...], ...]]) -> list[Brown]:
+    """Models like ``proto`` (its direction and group sizes) with each row's ``(k, d, p, s,
+    tilt)`` tuples of floats, without ``__post_init__``: for a reader that has made
+    ``proto`` with the constructor (which had the core check its layout) and checked that
+    every value is a finite float of the same group sizes — all the core checks of a Brown
+    model. The core's kernel is built when a model is first used (``_core_model``)."""
+    new = object.__new__
+    direction = proto.direction
+    specs = proto.__dict__["_param_specs"]
+    out = []
+    for k, d_, p, s, tilt in rows:
+        m = new(Brown)
+        d = m.__dict__
+        d["k"] = k
+        d["p"] = p
+        d["denominator"] = d_
+        d["s"] = s
+        d["tilt"] = tilt
+        d["direction"] = direction
+        d["_param_specs"] = specs
+        out.append(m)
+    return out
 
 
 def _opencv_vector(coeffs: Any) -> Any:

@@ -24,7 +24,7 @@ y down.
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field, replace
 from typing import Any
 
@@ -280,9 +280,12 @@ class Camera:
         n = min(float(max_points), float(w + 1) * float(h + 1))
         nx = max(2, min(w + 1, round(math.sqrt(n * w / h))))
         ny = max(2, min(h + 1, round(n / nx)))
-        x = np.linspace(-0.5, w - 0.5, nx)
-        y = np.linspace(-0.5, h - 0.5, ny)
-        return np.stack(np.meshgrid(x, y), axis=-1)
+        out = np.empty((ny, nx, 2))
+        # Broadcast into place: np.stack of np.meshgrid built two full grids first (5 ms of
+        # the 35 ms a conversion's fidelity took).
+        out[:, :, 0] = np.linspace(-0.5, w - 0.5, nx)
+        out[:, :, 1] = np.linspace(-0.5, h - 0.5, ny)[:, None]
+        return out
 
     def landmarks(self) -> dict[str, tuple[float, float]]:
         """The image's corners and edge midpoints (pixel-edge coordinates), by name."""
@@ -391,13 +394,15 @@ def fidelity(a: Camera, b: Camera, max_points: int = 250_000) -> Fidelity:
     same_k = (a.fx, a.fy, a.cx, a.cy, a.skew) == (b.fx, b.fy, b.cx, b.cy, b.skew)
     # With the same K the ideal pixels need no change of camera (and none of its rounding).
     back = b.distort_pixels(ideal, ideal_camera=None if same_k else a)
-    e = np.hypot(*(np.asarray(back) - p).T)
+    d = np.asarray(back) - p
+    e = np.hypot(d[:, 0], d[:, 1])
     ok = np.isfinite(e)
-    n_bad = int((~ok).sum())
-    if not ok.any():
+    n_bad = len(e) - int(np.count_nonzero(ok))
+    if n_bad == len(e):
         raise ValueError("fidelity: no pixel of the frame can be mapped by both cameras")
-    eo = e[ok]
-    i = int(np.argmax(np.where(ok, e, -1.0)))
+    # Every pixel mapped (an exact conversion's case): the errors as they are, no copies.
+    eo = e if n_bad == 0 else e[ok]
+    i = int(np.argmax(e if n_bad == 0 else np.where(ok, e, -1.0)))
     return Fidelity(
         mean_px=float(eo.mean()),
         rms_px=float(np.sqrt(np.mean(eo**2))),
@@ -429,6 +434,37 @@ def _renamed(camera: Camera, **changes: Any) -> Camera:
     out = object.__new__(Camera)
     out.__dict__.update(camera.__dict__)
     out.__dict__.update(changes)
+    return out
+
+
+def _made_like(proto: Camera, rows: Iterable[tuple[Any, ...]]) -> list[Camera]:
+    """Cameras like ``proto`` (its skew, units, convention, …) with each row's ``(size, fx,
+    fy, cx, cy, model, name, source)``, without ``__post_init__``: for a reader of many
+    cameras that has checked the rows with ``_camera_checks.frames_pass`` (the same
+    checks, in arrays) and made ``proto`` with the constructor. 700,000 COLMAP cameras of
+    their own took 37 s through the constructor one by one."""
+    new = object.__new__
+    skew, units, convention = proto.skew, proto.units, proto.convention
+    unit_px, pitch = proto.unit_px, proto.pixel_pitch_mm
+    out = []
+    for size, fx, fy, cx, cy, model, name, source in rows:
+        c = new(Camera)
+        # Set in the fields' order, as __init__ does, so the instances share one key table.
+        d = c.__dict__
+        d["size"] = size
+        d["fx"] = fx
+        d["fy"] = fy
+        d["cx"] = cx
+        d["cy"] = cy
+        d["skew"] = skew
+        d["model"] = model
+        d["units"] = units
+        d["unit_px"] = unit_px
+        d["pixel_pitch_mm"] = pitch
+        d["name"] = name
+        d["convention"] = convention
+        d["source"] = source
+        out.append(c)
     return out
 
 

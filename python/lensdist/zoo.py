@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import difflib
 import functools
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
@@ -37,6 +38,40 @@ def _registry() -> dict[str, ModelInfo]:
     }
 
 
+#: How many close names an unknown model's message suggests; difflib's similarity cut-off
+#: (0.6, its default) keeps "brwn" → "brown" and "ma10" → "ma0", "ma1" without listing the
+#: whole zoo for a name that is like none.
+CLOSE_MATCHES = 3
+
+
+def unknown_model(name: str, what: str = "") -> ValueError:
+    """The one error for a model name the registry does not have, whoever asks (``what``
+    is the asking function, as in ``"fit: unknown model 'brwn'"``): the quoted name first,
+    then the close matches, then every registered name."""
+    names = list(_registry())
+    close = difflib.get_close_matches(str(name), names, n=CLOSE_MATCHES)
+    hint = f" (did you mean {' or '.join(repr(c) for c in close)}?)" if close else ""
+    prefix = f"{what}: " if what else ""
+    return ValueError(f"{prefix}unknown model {name!r}{hint}; the registered models are {names}")
+
+
+def describe(value: object) -> str:
+    """What ``value`` is, for a message saying it is the wrong thing: a model by its registry
+    name ("a eucm model": the class behind ``ld.model`` is no concern of the caller's), any
+    other value by its type ("list")."""
+    if isinstance(value, Model):
+        return f"a {value.registry_name} model"
+    return type(value).__name__
+
+
+def model_info(name: str, what: str = "") -> ModelInfo:
+    """The registry line of ``name``; :func:`unknown_model`'s error when there is none."""
+    info = _registry().get(name)
+    if info is None:
+        raise unknown_model(name, what)
+    return info
+
+
 def model(
     name: str,
     params: Sequence[float],
@@ -54,9 +89,7 @@ def model(
     14 coefficients in the core's order (k…, d…, p…, s…, τx, τy); other counts need
     ``layout``, and OpenCV's own order goes through ``ld.Brown.from_opencv``.
     """
-    info = _registry().get(name)
-    if info is None:
-        raise ValueError(f"unknown model {name!r}; the registered models are {list(registry())}")
+    info = model_info(name)
     d = check_direction(direction or info.default_direction)
     values = as_coeffs(params, f"{name} params")
     c = None if center is None else tuple(as_coeffs(center, f"{name} center"))

@@ -1,58 +1,24 @@
 //! Batch kernels over flat `[x0, y0, x1, y1, …]` buffers, split across a rayon pool.
 
+use crate::affine::AffinePair;
 use crate::invert::{invert_lanes, BlockInfo, InverseOptions, PointInfo};
 use crate::model::{lift, param_jacobian_into, param_passes, Model, BLOCK, WIDE_BLOCK};
 use crate::scalar::{Dual, Lanes};
+use crate::simd::{dispatch, store_pairs};
+#[cfg(target_arch = "x86_64")]
+use crate::simd::{store_pairs_avx2, store_pairs_avx512};
 use rayon::prelude::*;
-use std::sync::{Arc, Mutex, OnceLock};
+
+// Kept here for one release (issue #22): their homes are `pool`, `affine` and `simd`.
+// (Rust's `Frame` is renamed `affine::AffinePair`, with no alias: Python's `Frame` is an
+// image frame.)
+pub use crate::affine::Affine;
+pub use crate::pool::{with_threads, MAX_THREADS};
+pub use crate::simd::{simd, simd_cap, Simd, SIMD_NAMES};
 
 /// Points per parallel task: large enough to amortize scheduling (~µs), small enough to
 /// balance points of unequal cost (Newton near the fold iterates longer).
 const CHUNK_POINTS: usize = 8192;
-
-/// The most threads a call may ask for: far past any machine's cores, well short of what
-/// an OS lets one process start. The bindings refuse more; the core caps at it.
-pub const MAX_THREADS: usize = 1024;
-/// Thread pools kept alive at once. Building one costs more than undistorting thousands of
-/// points, so pools are reused; past this many distinct sizes the least recently used is
-/// dropped (its threads end), so no sequence of `threads=` values accumulates threads.
-const MAX_POOLS: usize = 4;
-
-/// A pool and its thread count.
-type SizedPool = (usize, Arc<rayon::ThreadPool>);
-
-/// Runs `f` on `threads` threads (0 = all cores, capped at [`MAX_THREADS`]).
-pub fn with_threads<R: Send>(threads: usize, f: impl FnOnce() -> R + Send) -> R {
-    if threads == 1 {
-        return f();
-    }
-    let threads = threads.min(MAX_THREADS);
-    // Most recently used last.
-    static POOLS: OnceLock<Mutex<Vec<SizedPool>>> = OnceLock::new();
-    let pool = {
-        let mut pools = POOLS
-            .get_or_init(Default::default)
-            .lock()
-            .unwrap_or_else(|e| e.into_inner());
-        let pool = match pools.iter().position(|(n, _)| *n == threads) {
-            Some(i) => pools.remove(i).1,
-            None => match rayon::ThreadPoolBuilder::new().num_threads(threads).build() {
-                Ok(p) => Arc::new(p),
-                // The OS refused threads: run on the caller's thread rather than fail.
-                Err(_) => {
-                    drop(pools);
-                    return f();
-                }
-            },
-        };
-        pools.push((threads, pool.clone()));
-        if pools.len() > MAX_POOLS {
-            pools.remove(0);
-        }
-        pool
-    };
-    pool.install(f)
-}
 
 /// Whether a batch of `n` points is worth handing to a thread pool: one chunk runs on the
 /// caller's thread, which saves the pool's wake-up (~µs) on small calls.
@@ -74,45 +40,16 @@ fn check_len(pts: &[f64], out: &[f64], per_point: usize) -> usize {
     n
 }
 
-/// A 2×3 affine map `[a, b, c, d, e, f]`: (x, y) ↦ (a x + b y + c, d x + e y + f). Batch
-/// kernels take one before and one after the model so that pixels ↔ normalized
-/// coordinates through a camera matrix cost no extra pass over memory.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Affine(pub [f64; 6]);
-
-impl Affine {
-    pub const IDENTITY: Affine = Affine([1.0, 0.0, 0.0, 0.0, 1.0, 0.0]);
-
-    #[inline(always)]
-    pub fn apply(&self, p: [f64; 2]) -> [f64; 2] {
-        let a = &self.0;
-        [a[0] * p[0] + a[1] * p[1] + a[2], a[3] * p[0] + a[4] * p[1] + a[5]]
-    }
-}
-
-impl Default for Affine {
-    fn default() -> Self {
-        Affine::IDENTITY
-    }
-}
-
-/// The coordinate changes around a batch: `pre` before the model, `post` after it.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct Frame {
-    pub pre: Affine,
-    pub post: Affine,
-}
-
 /// The direct map of every point.
 pub fn direct<M: Model>(m: &M, pts: &[f64], out: &mut [f64], threads: usize) {
-    direct_in(m, pts, out, &Frame::default(), threads)
+    direct_in(m, pts, out, &AffinePair::default(), threads)
 }
 
-/// The direct map of every point, between the coordinate changes of `frame`; NaN past
+/// The direct map of every point, between the coordinate changes of `affine`; NaN past
 /// [`Model::domain_end`].
-pub fn direct_in<M: Model>(m: &M, pts: &[f64], out: &mut [f64], frame: &Frame, threads: usize) {
+pub fn direct_in<M: Model>(m: &M, pts: &[f64], out: &mut [f64], affine: &AffinePair, threads: usize) {
     let n = check_len(pts, out, 2);
-    let run = |src: &[f64], dst: &mut [f64]| direct_dispatch(m, src, dst, frame);
+    let run = |src: &[f64], dst: &mut [f64]| direct_dispatch(m, src, dst, affine);
     if !parallel(threads, n) {
         return run(pts, out);
     }
@@ -136,44 +73,29 @@ fn none_if_infinite(v: [f64; 2]) -> [f64; 2] {
 /// Points per block of the lane-wise direct map.
 const DIRECT_LANES: usize = 8;
 
-fn direct_dispatch<M: Model>(m: &M, src: &[f64], dst: &mut [f64], frame: &Frame) {
-    match simd() {
-        // SAFETY: `simd` returns a level only where the CPU has its features.
-        #[cfg(target_arch = "x86_64")]
-        Simd::Avx512 => unsafe { direct_serial_avx512(m, src, dst, frame) },
-        // SAFETY: as above.
-        #[cfg(target_arch = "x86_64")]
-        Simd::Avx2 => unsafe { direct_serial_avx2(m, src, dst, frame) },
-        _ => direct_serial(m, src, dst, frame),
+dispatch! {
+    /// [`direct_serial`] compiled for [`simd`](crate::simd::simd)'s instruction set.
+    fn direct_dispatch[M: Model](m: &M, src: &[f64], dst: &mut [f64], affine: &AffinePair) {
+        avx512 => direct_serial(m, src, dst, affine),
+        avx2 => direct_serial(m, src, dst, affine),
+        baseline => direct_serial(m, src, dst, affine),
     }
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512f,avx512dq,avx512vl,avx2,fma")]
-unsafe fn direct_serial_avx512<M: Model>(m: &M, src: &[f64], dst: &mut [f64], frame: &Frame) {
-    direct_serial(m, src, dst, frame)
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-unsafe fn direct_serial_avx2<M: Model>(m: &M, src: &[f64], dst: &mut [f64], frame: &Frame) {
-    direct_serial(m, src, dst, frame)
 }
 
 /// One thread's share of [`direct_in`]. Models whose formula is branch-free
 /// ([`Model::LANE_MAP`]) run it on blocks of [`DIRECT_LANES`] points, the remainder padded
 /// into a block, so every point takes the same arithmetic wherever it stands.
 #[inline(always)]
-fn direct_serial<M: Model>(m: &M, src: &[f64], dst: &mut [f64], frame: &Frame) {
+fn direct_serial<M: Model>(m: &M, src: &[f64], dst: &mut [f64], affine: &AffinePair) {
     let end = m.domain_end();
     let end2 = end * end;
     if !M::LANE_MAP {
         for (p, o) in src.chunks_exact(2).zip(dst.chunks_exact_mut(2)) {
-            let x = frame.pre.apply([p[0], p[1]]);
+            let x = affine.pre.apply([p[0], p[1]]);
             let v = if x[0] * x[0] + x[1] * x[1] > end2 {
                 [f64::NAN; 2]
             } else {
-                none_if_infinite(frame.post.apply(m.apply(x)))
+                none_if_infinite(affine.post.apply(m.apply(x)))
             };
             o[0] = v[0];
             o[1] = v[1];
@@ -187,7 +109,7 @@ fn direct_serial<M: Model>(m: &M, src: &[f64], dst: &mut [f64], frame: &Frame) {
     let (dst_b, dst_r) = dst.split_at_mut(full);
     for (s, d) in src_b.chunks_exact(2 * W).zip(dst_b.chunks_exact_mut(2 * W)) {
         let (s, d) = (s.try_into().expect("a block"), d.try_into().expect("a block"));
-        direct_block(m, &lp, s, d, frame, end2);
+        direct_block(m, &lp, s, d, affine, end2);
     }
     let rest = src_r.len() / 2;
     if rest > 0 {
@@ -199,116 +121,34 @@ fn direct_serial<M: Model>(m: &M, src: &[f64], dst: &mut [f64], frame: &Frame) {
             s[2 * l + 1] = src_r[2 * i + 1];
         }
         let mut d = [0.0; 2 * W];
-        direct_block(m, &lp, &s, &mut d, frame, end2);
+        direct_block(m, &lp, &s, &mut d, affine, end2);
         dst_r.copy_from_slice(&d[..2 * rest]);
     }
 }
 
-/// One row of an image map through the direct formula, fused: the pixels (i, `y`) for
-/// i < `out.len() / 2` go through the same blocks as [`direct_in`] (the same arithmetic,
-/// so the same results) and are written as float32 `(x, y)`, with no float64 buffer in
-/// between. Returns how many are NaN. Only for models with [`Model::LANE_MAP`].
-pub(crate) fn direct_row_f32<M: Model>(m: &M, y: f64, frame: &Frame, out: &mut [f32]) -> usize {
-    debug_assert!(M::LANE_MAP);
-    match simd() {
-        // SAFETY: `simd` returns a level only where the CPU has its features.
-        #[cfg(target_arch = "x86_64")]
-        Simd::Avx512 => unsafe { direct_row_avx512(m, y, frame, out) },
-        // SAFETY: as above.
-        #[cfg(target_arch = "x86_64")]
-        Simd::Avx2 => unsafe { direct_row_avx2(m, y, frame, out) },
-        _ => direct_row_serial::<M, DIRECT_LANES>(m, y, frame, out, store_pairs),
+dispatch! {
+    /// One row of an image map through the direct formula, fused: the pixels (i, `y`) for
+    /// i < `out.len() / 2` go through the same blocks as [`direct_in`] (the same arithmetic,
+    /// so the same results) and are written as float32 `(x, y)`, with no float64 buffer in
+    /// between. Returns how many are NaN. Only for models with [`Model::LANE_MAP`].
+    pub(crate) fn direct_row_f32[M: Model](m: &M, y: f64, affine: &AffinePair, out: &mut [f32]) -> usize {
+        avx512 => direct_row_serial::<M, { 2 * DIRECT_LANES }>(m, y, affine, out, |o, x, y| {
+            // SAFETY: the features are enabled for this function.
+            unsafe { store_pairs_avx512(o, x, y) }
+        }),
+        avx2 => direct_row_serial::<M, DIRECT_LANES>(m, y, affine, out, |o, x, y| {
+            // SAFETY: the features are enabled for this function.
+            unsafe { store_pairs_avx2(o, x, y) }
+        }),
+        baseline => direct_row_serial::<M, DIRECT_LANES>(m, y, affine, out, store_pairs),
     }
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512f,avx512dq,avx512vl,avx2,fma")]
-unsafe fn direct_row_avx512<M: Model>(m: &M, y: f64, frame: &Frame, out: &mut [f32]) -> usize {
-    direct_row_serial::<M, { 2 * DIRECT_LANES }>(m, y, frame, out, |o, x, y| {
-        // SAFETY: the features are enabled for this function.
-        unsafe { store_pairs_avx512(o, x, y) }
-    })
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-unsafe fn direct_row_avx2<M: Model>(m: &M, y: f64, frame: &Frame, out: &mut [f32]) -> usize {
-    direct_row_serial::<M, DIRECT_LANES>(m, y, frame, out, |o, x, y| {
-        // SAFETY: the features are enabled for this function.
-        unsafe { store_pairs_avx2(o, x, y) }
-    })
-}
-
-/// Rounds a block's x and y lanes to float32 and writes them interleaved, `o[2l] = x[l]`,
-/// `o[2l + 1] = y[l]`; returns how many x lanes are NaN (the kernels mark a missing point
-/// NaN in both coordinates). The same rounding as `as f32`, in four vector instructions.
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-#[inline]
-unsafe fn store_pairs_avx2(o: &mut [f32], x: Lanes<DIRECT_LANES>, y: Lanes<DIRECT_LANES>) -> usize {
-    use std::arch::x86_64::*;
-    debug_assert_eq!(o.len(), 2 * DIRECT_LANES);
-    let p = x.0.as_ptr();
-    let q = y.0.as_ptr();
-    // SAFETY: the lanes hold 8 values each and `o` 16 (checked by the callers' chunking).
-    unsafe {
-        let x0 = _mm256_cvtpd_ps(_mm256_loadu_pd(p));
-        let x1 = _mm256_cvtpd_ps(_mm256_loadu_pd(p.add(4)));
-        let y0 = _mm256_cvtpd_ps(_mm256_loadu_pd(q));
-        let y1 = _mm256_cvtpd_ps(_mm256_loadu_pd(q.add(4)));
-        let d = o.as_mut_ptr();
-        _mm_storeu_ps(d, _mm_unpacklo_ps(x0, y0));
-        _mm_storeu_ps(d.add(4), _mm_unpackhi_ps(x0, y0));
-        _mm_storeu_ps(d.add(8), _mm_unpacklo_ps(x1, y1));
-        _mm_storeu_ps(d.add(12), _mm_unpackhi_ps(x1, y1));
-        let nan = _mm_movemask_ps(_mm_cmpunord_ps(x0, x0)) | (_mm_movemask_ps(_mm_cmpunord_ps(x1, x1)) << 4);
-        nan.count_ones() as usize
-    }
-}
-
-/// [`store_pairs_avx2`] for sixteen lanes with AVX-512: the same rounding, the pairs
-/// interleaved by one permutation per eight.
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512f,avx512dq,avx512vl,avx2,fma")]
-#[inline]
-unsafe fn store_pairs_avx512(o: &mut [f32], x: Lanes<{ 2 * DIRECT_LANES }>, y: Lanes<{ 2 * DIRECT_LANES }>) -> usize {
-    use std::arch::x86_64::*;
-    debug_assert_eq!(o.len(), 4 * DIRECT_LANES);
-    let (p, q, d) = (x.0.as_ptr(), y.0.as_ptr(), o.as_mut_ptr());
-    // x0 y0 x1 y1 … from (x0 … x7 | y0 … y7).
-    let pairs = _mm512_setr_epi32(0, 8, 1, 9, 2, 10, 3, 11, 4, 12, 5, 13, 6, 14, 7, 15);
-    let mut nan = 0;
-    // SAFETY: the lanes hold 16 values each and `o` 32 (checked by the callers' chunking).
-    unsafe {
-        for h in 0..2 {
-            let xd = _mm512_loadu_pd(p.add(8 * h));
-            let xy = _mm512_insertf32x8::<1>(
-                _mm512_castps256_ps512(_mm512_cvtpd_ps(xd)),
-                _mm512_cvtpd_ps(_mm512_loadu_pd(q.add(8 * h))),
-            );
-            _mm512_storeu_ps(d.add(16 * h), _mm512_permutexvar_ps(pairs, xy));
-            nan += _mm512_cmp_pd_mask::<_CMP_UNORD_Q>(xd, xd).count_ones() as usize;
-        }
-    }
-    nan
-}
-
-/// [`store_pairs_avx2`] in portable code.
-#[inline(always)]
-fn store_pairs(o: &mut [f32], ox: Lanes<DIRECT_LANES>, oy: Lanes<DIRECT_LANES>) -> usize {
-    let (fx, fy) = (ox.0.map(|v| v as f32), oy.0.map(|v| v as f32));
-    for l in 0..DIRECT_LANES {
-        o[2 * l] = fx[l];
-        o[2 * l + 1] = fy[l];
-    }
-    fx.iter().filter(|v| v.is_nan()).count()
 }
 
 #[inline(always)]
 fn direct_row_serial<M: Model, const W: usize>(
     m: &M,
     y: f64,
-    frame: &Frame,
+    affine: &AffinePair,
     out: &mut [f32],
     store: impl Fn(&mut [f32], Lanes<W>, Lanes<W>) -> usize,
 ) -> usize {
@@ -321,7 +161,7 @@ fn direct_row_serial<M: Model, const W: usize>(
     let n = out.len() / 2;
     let mut blocks = out.chunks_exact_mut(2 * W);
     for (b, o) in (&mut blocks).enumerate() {
-        let (ox, oy) = direct_lanes(m, &lp, offsets + (b * W) as f64, yl, frame, end2);
+        let (ox, oy) = direct_lanes(m, &lp, offsets + (b * W) as f64, yl, affine, end2);
         invalid += store(o, ox, oy);
     }
     let o = blocks.into_remainder();
@@ -330,7 +170,7 @@ fn direct_row_serial<M: Model, const W: usize>(
         // A short last block repeats its last pixel, as the batch kernels pad.
         let first = n - len;
         let xl = Lanes(std::array::from_fn(|l| (first + l.min(len - 1)) as f64));
-        let (ox, oy) = direct_lanes(m, &lp, xl, yl, frame, end2);
+        let (ox, oy) = direct_lanes(m, &lp, xl, yl, affine, end2);
         for l in 0..len {
             o[2 * l] = ox.0[l] as f32;
             o[2 * l + 1] = oy.0[l] as f32;
@@ -338,13 +178,6 @@ fn direct_row_serial<M: Model, const W: usize>(
         }
     }
     invalid
-}
-
-/// `a` applied to a block of points.
-#[inline(always)]
-fn affine_lanes<const W: usize>(a: &Affine, x: Lanes<W>, y: Lanes<W>) -> (Lanes<W>, Lanes<W>) {
-    let c = &a.0;
-    (x * c[0] + y * c[1] + c[2], x * c[3] + y * c[4] + c[5])
 }
 
 /// The direct map of [`DIRECT_LANES`] interleaved points, all in lane arithmetic: the
@@ -356,7 +189,7 @@ fn direct_block<M: Model>(
     lp: &[Lanes<DIRECT_LANES>],
     s: &[f64; 2 * DIRECT_LANES],
     d: &mut [f64; 2 * DIRECT_LANES],
-    frame: &Frame,
+    affine: &AffinePair,
     end2: f64,
 ) {
     const W: usize = DIRECT_LANES;
@@ -365,7 +198,7 @@ fn direct_block<M: Model>(
         x.0[l] = s[2 * l];
         y.0[l] = s[2 * l + 1];
     }
-    let (ox, oy) = direct_lanes(m, lp, x, y, frame, end2);
+    let (ox, oy) = direct_lanes(m, lp, x, y, affine, end2);
     for l in 0..W {
         d[2 * l] = ox.0[l];
         d[2 * l + 1] = oy.0[l];
@@ -380,12 +213,12 @@ fn direct_lanes<M: Model, const W: usize>(
     lp: &[Lanes<W>],
     x: Lanes<W>,
     y: Lanes<W>,
-    frame: &Frame,
+    affine: &AffinePair,
     end2: f64,
 ) -> (Lanes<W>, Lanes<W>) {
-    let (x, y) = affine_lanes(&frame.pre, x, y);
+    let (x, y) = affine.pre.apply_lanes(x, y);
     let [fx, fy] = m.map(lp, [x, y]);
-    let (ox, oy) = affine_lanes(&frame.post, fx, fy);
+    let (ox, oy) = affine.post.apply_lanes(fx, fy);
     // An overflow or a pole gives no point: t is 0 where both coordinates are finite and
     // NaN otherwise, so adding it marks the point without a per-lane select (a zero's sign
     // is the one thing it changes: −0 + 0 = +0).
@@ -540,10 +373,18 @@ pub fn inverse<M: Model>(
     opts: &InverseOptions,
     threads: usize,
 ) {
-    inverse_in(m, pts, out, InfoOut::Records(info), opts, &Frame::default(), threads)
+    inverse_in(
+        m,
+        pts,
+        out,
+        InfoOut::Records(info),
+        opts,
+        &AffinePair::default(),
+        threads,
+    )
 }
 
-/// The inverse of every point, between the coordinate changes of `frame`, with the
+/// The inverse of every point, between the coordinate changes of `affine`, with the
 /// verdicts written to `info`.
 pub fn inverse_in<M: Model>(
     m: &M,
@@ -551,12 +392,12 @@ pub fn inverse_in<M: Model>(
     out: &mut [f64],
     info: InfoOut<'_>,
     opts: &InverseOptions,
-    frame: &Frame,
+    affine: &AffinePair,
     threads: usize,
 ) {
     let n = check_len(pts, out, 2);
     info.check(n);
-    let run = |src: &[f64], dst: &mut [f64], inf: InfoOut<'_>| inverse_dispatch(m, src, dst, inf, opts, frame);
+    let run = |src: &[f64], dst: &mut [f64], inf: InfoOut<'_>| inverse_dispatch(m, src, dst, inf, opts, affine);
     if !parallel(threads, n) {
         return run(pts, out, info);
     }
@@ -569,125 +410,23 @@ pub fn inverse_in<M: Model>(
     })
 }
 
-/// The vector instruction sets the block kernels may use, widest first.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
-pub enum Simd {
-    /// The x86-64 baseline (or any other architecture): 8 lanes.
-    Baseline,
-    /// AVX2 + FMA: 8 lanes.
-    Avx2,
-    /// AVX-512 (F, DQ, VL) + FMA: 16 lanes.
-    Avx512,
-}
-
-/// The names `LENSDIST_SIMD` accepts, with the level each caps the kernels at. `scalar`
-/// is the issue's name for the path without AVX (the x86-64 baseline, whose SSE2 the
-/// compiler still uses; the same kernel as on any other architecture).
-pub const SIMD_NAMES: [(&str, Simd); 5] = [
-    ("scalar", Simd::Baseline),
-    ("baseline", Simd::Baseline),
-    ("sse2", Simd::Baseline),
-    ("avx2", Simd::Avx2),
-    ("avx512", Simd::Avx512),
-];
-
-/// The cap a value of `LENSDIST_SIMD` asks for: `Ok(None)` when unset or empty,
-/// `Err(message)` for a name it does not know.
-pub fn simd_cap(value: Option<&str>) -> Result<Option<Simd>, String> {
-    match value {
-        None | Some("") => Ok(None),
-        Some(v) => SIMD_NAMES
-            .iter()
-            .find(|(name, _)| *name == v)
-            .map(|&(_, level)| Some(level))
-            .ok_or_else(|| {
-                let names: Vec<&str> = SIMD_NAMES.iter().map(|(n, _)| *n).collect();
-                format!(
-                    "LENSDIST_SIMD={v:?} is not one of {}; using the widest instruction set this CPU has",
-                    names.join(", ")
-                )
-            }),
+dispatch! {
+    /// Runs [`inverse_serial`] compiled for [`simd`]'s instruction set. The block width
+    /// follows the registers: with AVX-512's 32 registers a block of 16 points keeps its
+    /// lanes in registers (about 1.2× faster than 8 lanes on AVX2 here, where 16 lanes spill
+    /// and are slower); AVX2 + FMA is about 1.5× faster than the SSE2 baseline.
+    fn inverse_dispatch[M: Model](
+        m: &M,
+        src: &[f64],
+        dst: &mut [f64],
+        inf: InfoOut<'_>,
+        opts: &InverseOptions,
+        affine: &AffinePair,
+    ) {
+        avx512 => inverse_serial::<M, WIDE_BLOCK>(m, src, dst, inf, opts, affine),
+        avx2 => inverse_serial::<M, BLOCK>(m, src, dst, inf, opts, affine),
+        baseline => inverse_serial::<M, BLOCK>(m, src, dst, inf, opts, affine),
     }
-}
-
-/// The instruction set the block kernels use: the widest the CPU has, capped by the
-/// environment variable `LENSDIST_SIMD` (see [`SIMD_NAMES`]; read once) so that the tests
-/// and benchmarks can run every narrower path a machine has. A cap above the CPU's level
-/// gives the CPU's level; a name it does not know is reported once on stderr (a typo must
-/// not silently run the path it was meant to avoid) and caps nothing.
-pub fn simd() -> Simd {
-    static LEVEL: OnceLock<Simd> = OnceLock::new();
-    *LEVEL.get_or_init(|| {
-        let value = std::env::var("LENSDIST_SIMD").ok();
-        let cap = simd_cap(value.as_deref()).unwrap_or_else(|msg| {
-            eprintln!("lensdist: warning: {msg}");
-            None
-        });
-        detected_simd().min(cap.unwrap_or(Simd::Avx512))
-    })
-}
-
-fn detected_simd() -> Simd {
-    #[cfg(target_arch = "x86_64")]
-    {
-        use std::arch::is_x86_feature_detected as has;
-        if has!("avx512f") && has!("avx512dq") && has!("avx512vl") && has!("fma") {
-            return Simd::Avx512;
-        }
-        if has!("avx2") && has!("fma") {
-            return Simd::Avx2;
-        }
-    }
-    Simd::Baseline
-}
-
-/// Runs [`inverse_serial`] compiled for [`simd`]'s instruction set. The block width
-/// follows the registers: with AVX-512's 32 registers a block of 16 points keeps its
-/// lanes in registers (about 1.2× faster than 8 lanes on AVX2 here, where 16 lanes spill
-/// and are slower); AVX2 + FMA is about 1.5× faster than the SSE2 baseline.
-fn inverse_dispatch<M: Model>(
-    m: &M,
-    src: &[f64],
-    dst: &mut [f64],
-    inf: InfoOut<'_>,
-    opts: &InverseOptions,
-    frame: &Frame,
-) {
-    match simd() {
-        // SAFETY: `simd` returns a level only where the CPU has its features.
-        #[cfg(target_arch = "x86_64")]
-        Simd::Avx512 => unsafe { inverse_serial_avx512(m, src, dst, inf, opts, frame) },
-        // SAFETY: as above.
-        #[cfg(target_arch = "x86_64")]
-        Simd::Avx2 => unsafe { inverse_serial_avx2(m, src, dst, inf, opts, frame) },
-        _ => inverse_serial::<M, BLOCK>(m, src, dst, inf, opts, frame),
-    }
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512f,avx512dq,avx512vl,avx2,fma")]
-unsafe fn inverse_serial_avx512<M: Model>(
-    m: &M,
-    src: &[f64],
-    dst: &mut [f64],
-    inf: InfoOut<'_>,
-    opts: &InverseOptions,
-    frame: &Frame,
-) {
-    inverse_serial::<M, WIDE_BLOCK>(m, src, dst, inf, opts, frame)
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-unsafe fn inverse_serial_avx2<M: Model>(
-    m: &M,
-    src: &[f64],
-    dst: &mut [f64],
-    inf: InfoOut<'_>,
-    opts: &InverseOptions,
-    frame: &Frame,
-) {
-    inverse_serial::<M, BLOCK>(m, src, dst, inf, opts, frame)
 }
 
 /// Block widths the batch inverse may pick (see [`simd`]), whichever CPU runs it.
@@ -705,16 +444,16 @@ pub fn inverse_at_width<M: Model>(
 ) {
     let n = check_len(pts, out, 2);
     assert_eq!(info.len(), n, "info buffer holds {} entries, expected {n}", info.len());
-    let frame = Frame::default();
+    let affine = AffinePair::default();
     let info = InfoOut::Records(info);
     match width {
-        BLOCK => inverse_serial::<M, BLOCK>(m, pts, out, info, opts, &frame),
-        WIDE_BLOCK => inverse_serial::<M, WIDE_BLOCK>(m, pts, out, info, opts, &frame),
+        BLOCK => inverse_serial::<M, BLOCK>(m, pts, out, info, opts, &affine),
+        WIDE_BLOCK => inverse_serial::<M, WIDE_BLOCK>(m, pts, out, info, opts, &affine),
         _ => panic!("block width {width} is not one of {BLOCK_WIDTHS:?}"),
     }
 }
 
-/// One block of [`inverse_in`] between the coordinate changes of `frame`, in lane
+/// One block of [`inverse_in`] between the coordinate changes of `affine`, in lane
 /// arithmetic: the same products and sums as `Affine::apply`, so the same bits as a point
 /// taken alone. (A function, not a closure: a closure does not inherit the caller's
 /// `target_feature`s and was compiled for the baseline, 2× slower.)
@@ -725,12 +464,12 @@ fn inverse_block_in<M: Model, const B: usize>(
     sx: Lanes<B>,
     sy: Lanes<B>,
     opts: &InverseOptions,
-    frame: &Frame,
+    affine: &AffinePair,
     info: Option<&mut BlockInfo<B>>,
 ) -> (Lanes<B>, Lanes<B>) {
-    let (qx, qy) = affine_lanes(&frame.pre, sx, sy);
+    let (qx, qy) = affine.pre.apply_lanes(sx, sy);
     let (x, y) = invert_lanes(m, dp, qx, qy, opts, info);
-    affine_lanes(&frame.post, x, y)
+    affine.post.apply_lanes(x, y)
 }
 
 /// One thread's share of [`inverse_in`]: blocks of `B` points, then the remainder.
@@ -741,7 +480,7 @@ fn inverse_serial<M: Model, const B: usize>(
     dst: &mut [f64],
     mut inf: InfoOut<'_>,
     opts: &InverseOptions,
-    frame: &Frame,
+    affine: &AffinePair,
 ) {
     let dp = lift::<2>(m.params());
     let blocks = src.len() / (2 * B);
@@ -751,7 +490,7 @@ fn inverse_serial<M: Model, const B: usize>(
     for (k, (s, d)) in src_b.chunks_exact(2 * B).zip(dst_b.chunks_exact_mut(2 * B)).enumerate() {
         let sx = Lanes(std::array::from_fn(|l| s[2 * l]));
         let sy = Lanes(std::array::from_fn(|l| s[2 * l + 1]));
-        let (ox, oy) = inverse_block_in(m, &dp, sx, sy, opts, frame, inf.wanted().then_some(&mut info));
+        let (ox, oy) = inverse_block_in(m, &dp, sx, sy, opts, affine, inf.wanted().then_some(&mut info));
         for l in 0..B {
             d[2 * l] = ox.0[l];
             d[2 * l + 1] = oy.0[l];
@@ -764,7 +503,7 @@ fn inverse_serial<M: Model, const B: usize>(
     if rest > 0 {
         let sx = Lanes(std::array::from_fn(|l| src_r[2 * l.min(rest - 1)]));
         let sy = Lanes(std::array::from_fn(|l| src_r[2 * l.min(rest - 1) + 1]));
-        let (ox, oy) = inverse_block_in(m, &dp, sx, sy, opts, frame, inf.wanted().then_some(&mut info));
+        let (ox, oy) = inverse_block_in(m, &dp, sx, sy, opts, affine, inf.wanted().then_some(&mut info));
         for l in 0..rest {
             dst_r[2 * l] = ox.0[l];
             dst_r[2 * l + 1] = oy.0[l];
@@ -773,38 +512,22 @@ fn inverse_serial<M: Model, const B: usize>(
     }
 }
 
-/// One row of an image map through the exact inverse, fused: the pixels (i, `y`) for
-/// i < `out.len() / 2` go through the same blocks as [`inverse_in`] (the same arithmetic
-/// and the same padding of a short last block, so the same results) and are written as
-/// float32 `(x, y)`, with no float64 buffers in between. Returns how many are NaN.
-pub(crate) fn inverse_row_f32<M: Model>(m: &M, y: f64, opts: &InverseOptions, frame: &Frame, out: &mut [f32]) -> usize {
-    match simd() {
-        // SAFETY: `simd` returns a level only where the CPU has its features.
-        #[cfg(target_arch = "x86_64")]
-        Simd::Avx512 => unsafe { inverse_row_avx512(m, y, opts, frame, out) },
-        // SAFETY: as above.
-        #[cfg(target_arch = "x86_64")]
-        Simd::Avx2 => unsafe { inverse_row_avx2(m, y, opts, frame, out) },
-        _ => inverse_row_serial::<M, BLOCK>(m, y, opts, frame, out, store_pairs),
+dispatch! {
+    /// One row of an image map through the exact inverse, fused: the pixels (i, `y`) for
+    /// i < `out.len() / 2` go through the same blocks as [`inverse_in`] (the same arithmetic
+    /// and the same padding of a short last block, so the same results) and are written as
+    /// float32 `(x, y)`, with no float64 buffers in between. Returns how many are NaN.
+    pub(crate) fn inverse_row_f32[M: Model](m: &M, y: f64, opts: &InverseOptions, affine: &AffinePair, out: &mut [f32]) -> usize {
+        avx512 => inverse_row_serial::<M, WIDE_BLOCK>(m, y, opts, affine, out, |o, x, y| {
+            // SAFETY: the features are enabled for this function.
+            unsafe { store_pairs_avx512(o, x, y) }
+        }),
+        avx2 => inverse_row_serial::<M, BLOCK>(m, y, opts, affine, out, |o, x, y| {
+            // SAFETY: the features are enabled for this function.
+            unsafe { store_pairs_avx2(o, x, y) }
+        }),
+        baseline => inverse_row_serial::<M, BLOCK>(m, y, opts, affine, out, store_pairs),
     }
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512f,avx512dq,avx512vl,avx2,fma")]
-unsafe fn inverse_row_avx512<M: Model>(m: &M, y: f64, opts: &InverseOptions, frame: &Frame, out: &mut [f32]) -> usize {
-    inverse_row_serial::<M, WIDE_BLOCK>(m, y, opts, frame, out, |o, x, y| {
-        // SAFETY: the features are enabled for this function.
-        unsafe { store_pairs_avx512(o, x, y) }
-    })
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-unsafe fn inverse_row_avx2<M: Model>(m: &M, y: f64, opts: &InverseOptions, frame: &Frame, out: &mut [f32]) -> usize {
-    inverse_row_serial::<M, BLOCK>(m, y, opts, frame, out, |o, x, y| {
-        // SAFETY: the features are enabled for this function.
-        unsafe { store_pairs_avx2(o, x, y) }
-    })
 }
 
 #[inline(always)]
@@ -812,7 +535,7 @@ fn inverse_row_serial<M: Model, const B: usize>(
     m: &M,
     y: f64,
     opts: &InverseOptions,
-    frame: &Frame,
+    affine: &AffinePair,
     out: &mut [f32],
     store: impl Fn(&mut [f32], Lanes<B>, Lanes<B>) -> usize,
 ) -> usize {
@@ -828,7 +551,7 @@ fn inverse_row_serial<M: Model, const B: usize>(
     for (b, o) in (&mut blocks).enumerate() {
         // (Integers below 2⁵³: the sum is the exact pixel index.)
         let xl = offsets + (b * B) as f64;
-        let (ox, oy) = inverse_block_in(m, &dp, xl, yl, opts, frame, None);
+        let (ox, oy) = inverse_block_in(m, &dp, xl, yl, opts, affine, None);
         invalid += store(o, ox, oy);
     }
     let o = blocks.into_remainder();
@@ -837,7 +560,7 @@ fn inverse_row_serial<M: Model, const B: usize>(
         // A short last block repeats its last pixel, as `inverse_serial` pads.
         let first = n - len;
         let xl = Lanes(std::array::from_fn(|l| (first + l.min(len - 1)) as f64));
-        let (ox, oy) = inverse_block_in(m, &dp, xl, yl, opts, frame, None);
+        let (ox, oy) = inverse_block_in(m, &dp, xl, yl, opts, affine, None);
         for l in 0..len {
             o[2 * l] = ox.0[l] as f32;
             o[2 * l + 1] = oy.0[l] as f32;

@@ -4,13 +4,15 @@
 //!
 //! Each task generates its rows' pixel coordinates (x = column, y = row, OpenCV's pixel
 //! convention), runs them through the batch kernels of [`crate::batch`] (the direct formula
-//! or the exact inverse) between the coordinate changes of a [`Frame`], and rounds the
+//! or the exact inverse) between the coordinate changes of an [`AffinePair`], and rounds the
 //! results to float32. The kernels give a point the same result wherever it stands in a
 //! batch, so a map equals the point API at every pixel and does not depend on `threads`.
 
-use crate::batch::{self, with_threads, Frame};
+use crate::affine::AffinePair;
+use crate::batch;
 use crate::invert::InverseOptions;
 use crate::model::Model;
+use crate::pool::with_threads;
 use rayon::prelude::*;
 
 /// Pixels per parallel task (whole rows, at least one): as [`batch`]'s point chunks.
@@ -26,7 +28,7 @@ pub enum MapKind {
 }
 
 /// Fills `out` (`height` rows of `width` interleaved float32 `(x, y)`, row-major) with the
-/// map of every pixel `(column, row)` between the coordinate changes of `frame`, on
+/// map of every pixel `(column, row)` between the coordinate changes of `affine`, on
 /// `threads` threads (0 = all cores). Returns the number of pixels with no value (NaN in
 /// either coordinate: past the model's domain, past the fold, or no converged inverse).
 pub fn map_image<M: Model>(
@@ -34,7 +36,7 @@ pub fn map_image<M: Model>(
     width: usize,
     height: usize,
     kind: &MapKind,
-    frame: &Frame,
+    affine: &AffinePair,
     out: &mut [f32],
     threads: usize,
 ) -> usize {
@@ -49,7 +51,7 @@ pub fn map_image<M: Model>(
         return 0;
     }
     let rows = (CHUNK_PIXELS / width).max(1);
-    let run = |first_row: usize, dst: &mut [f32]| map_rows(m, width, first_row, kind, frame, dst);
+    let run = |first_row: usize, dst: &mut [f32]| map_rows(m, width, first_row, kind, affine, dst);
     if threads == 1 || height <= rows {
         return out
             .chunks_mut(2 * width * rows)
@@ -71,7 +73,7 @@ pub(crate) fn map_rows<M: Model>(
     width: usize,
     first_row: usize,
     kind: &MapKind,
-    frame: &Frame,
+    affine: &AffinePair,
     dst: &mut [f32],
 ) -> usize {
     let rows = dst.len() / (2 * width);
@@ -79,14 +81,14 @@ pub(crate) fn map_rows<M: Model>(
         return dst
             .chunks_exact_mut(2 * width)
             .enumerate()
-            .map(|(r, d)| batch::inverse_row_f32(m, (first_row + r) as f64, opts, frame, d))
+            .map(|(r, d)| batch::inverse_row_f32(m, (first_row + r) as f64, opts, affine, d))
             .sum();
     }
     if M::LANE_MAP {
         return dst
             .chunks_exact_mut(2 * width)
             .enumerate()
-            .map(|(r, d)| batch::direct_row_f32(m, (first_row + r) as f64, frame, d))
+            .map(|(r, d)| batch::direct_row_f32(m, (first_row + r) as f64, affine, d))
             .sum();
     }
     let mut src = vec![0.0f64; 2 * width];
@@ -100,7 +102,7 @@ pub(crate) fn map_rows<M: Model>(
         for p in src.chunks_exact_mut(2) {
             p[1] = y;
         }
-        batch::direct_in(m, &src, &mut res, frame, 1);
+        batch::direct_in(m, &src, &mut res, affine, 1);
         // Two plain passes (convert, then count) vectorize; one with a branchy count did not.
         for (o, v) in d.iter_mut().zip(&res) {
             *o = *v as f32;

@@ -47,6 +47,26 @@ pub struct Example {
     pub radius: f64,
 }
 
+impl Example {
+    /// An example whose layout is the model's for `params.len()` parameters
+    /// ([`Model::layout_for_count`]): every model but Brown, whose count does not fix it.
+    pub fn new<M: Model>(label: &'static str, direction: Direction, params: &[f64], radius: f64) -> Self {
+        let layout = M::layout_for_count(params.len()).unwrap_or_else(|e| panic!("example {label:?}: {e}"));
+        Example::with_layout(label, direction, layout, params, radius)
+    }
+
+    /// An example with its layout given.
+    pub fn with_layout(label: &'static str, direction: Direction, layout: Layout, params: &[f64], radius: f64) -> Self {
+        Example {
+            label,
+            direction,
+            layout,
+            params: params.to_vec(),
+            radius,
+        }
+    }
+}
+
 /// Which way a model's own formula ("the direct map") goes.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Direction {

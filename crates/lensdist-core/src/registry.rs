@@ -1,6 +1,7 @@
 //! The list of models. Adding a model is one file in `models/` and one line in `REGISTRY`.
 
-use crate::batch::{self, Frame, InfoOut};
+use crate::affine::AffinePair;
+use crate::batch::{self, InfoOut};
 use crate::domain;
 use crate::invert::{InverseOptions, PointInfo};
 use crate::maps::{self, MapKind};
@@ -21,7 +22,7 @@ use crate::models::radial::Radial;
 use crate::models::rational::Rational;
 use crate::models::thin_prism_fisheye::ThinPrismFisheye;
 use crate::models::unified::Unified;
-use crate::remap::{self, Buffers, Resample};
+use crate::remap::{self, Buffers, MapSpec, Resample};
 
 /// Every registered model.
 pub static REGISTRY: &[ModelEntry] = &[
@@ -93,7 +94,8 @@ fn build_erased<M: Model>(d: Direction, l: &Layout, p: Vec<f64>) -> Result<Box<d
 pub fn entry(name: &str) -> Result<&'static ModelEntry, ModelError> {
     REGISTRY.iter().find(|e| e.name == name).ok_or_else(|| {
         let names: Vec<&str> = REGISTRY.iter().map(|e| e.name).collect();
-        ModelError(format!("unknown model {name:?}; the registered models are {names:?}"))
+        // Quoted as Python's repr quotes it: the same words as `ld.model`'s for one name.
+        ModelError(format!("unknown model '{name}'; the registered models are {names:?}"))
     })
 }
 
@@ -133,13 +135,13 @@ pub trait DynModel: Send + Sync {
     fn domain_end(&self) -> f64;
     /// The direct map over a flat `[x0, y0, x1, y1, …]` buffer.
     fn direct(&self, pts: &[f64], out: &mut [f64], threads: usize) {
-        self.direct_in(pts, out, &Frame::default(), threads)
+        self.direct_in(pts, out, &AffinePair::default(), threads)
     }
     /// The direct map between the coordinate changes of `frame`.
-    fn direct_in(&self, pts: &[f64], out: &mut [f64], frame: &Frame, threads: usize);
+    fn direct_in(&self, pts: &[f64], out: &mut [f64], frame: &AffinePair, threads: usize);
     /// The inverse map, with per-point flags.
     fn inverse(&self, pts: &[f64], out: &mut [f64], info: &mut [PointInfo], opts: &InverseOptions, threads: usize) {
-        self.inverse_in(pts, out, InfoOut::Records(info), opts, &Frame::default(), threads)
+        self.inverse_in(pts, out, InfoOut::Records(info), opts, &AffinePair::default(), threads)
     }
     /// The inverse map between the coordinate changes of `frame`, its verdicts in `info`.
     fn inverse_in(
@@ -148,7 +150,7 @@ pub trait DynModel: Send + Sync {
         out: &mut [f64],
         info: InfoOut<'_>,
         opts: &InverseOptions,
-        frame: &Frame,
+        frame: &AffinePair,
         threads: usize,
     );
     /// [`batch::inverse_at_width`]: the block kernel at one of [`batch::BLOCK_WIDTHS`].
@@ -174,7 +176,7 @@ pub trait DynModel: Send + Sync {
         width: usize,
         height: usize,
         kind: &MapKind,
-        frame: &Frame,
+        frame: &AffinePair,
         out: &mut [f32],
         threads: usize,
     ) -> usize;
@@ -184,7 +186,7 @@ pub trait DynModel: Send + Sync {
     fn remap_fused(
         &self,
         kind: &MapKind,
-        frame: &Frame,
+        frame: &AffinePair,
         bufs: Buffers<'_>,
         width: usize,
         height: usize,
@@ -217,7 +219,7 @@ impl<M: Model> DynModel for Erased<M> {
     fn domain_end(&self) -> f64 {
         self.0.domain_end()
     }
-    fn direct_in(&self, pts: &[f64], out: &mut [f64], frame: &Frame, threads: usize) {
+    fn direct_in(&self, pts: &[f64], out: &mut [f64], frame: &AffinePair, threads: usize) {
         batch::direct_in(&self.0, pts, out, frame, threads)
     }
     fn inverse_in(
@@ -226,7 +228,7 @@ impl<M: Model> DynModel for Erased<M> {
         out: &mut [f64],
         info: InfoOut<'_>,
         opts: &InverseOptions,
-        frame: &Frame,
+        frame: &AffinePair,
         threads: usize,
     ) {
         batch::inverse_in(&self.0, pts, out, info, opts, frame, threads)
@@ -252,7 +254,7 @@ impl<M: Model> DynModel for Erased<M> {
         width: usize,
         height: usize,
         kind: &MapKind,
-        frame: &Frame,
+        frame: &AffinePair,
         out: &mut [f32],
         threads: usize,
     ) -> usize {
@@ -261,20 +263,142 @@ impl<M: Model> DynModel for Erased<M> {
     fn remap_fused(
         &self,
         kind: &MapKind,
-        frame: &Frame,
+        frame: &AffinePair,
         bufs: Buffers<'_>,
         width: usize,
         height: usize,
         how: &Resample,
         threads: usize,
     ) -> usize {
-        remap::remap_fused_any(&self.0, kind, frame, bufs, width, height, how, threads)
+        let map = MapSpec {
+            kind: *kind,
+            affine: *frame,
+            width,
+            height,
+        };
+        remap::remap_fused_any(&self.0, &map, bufs, how, threads)
     }
     fn jacobian_point_dual(&self, pts: &[f64], out: &mut [f64]) {
         let dp = crate::model::lift::<2>(self.0.params());
         for (p, o) in pts.chunks_exact(2).zip(out.chunks_exact_mut(4)) {
             let (_, j) = crate::model::dual_jacobian(&self.0, &dp, [p[0], p[1]]);
             o.copy_from_slice(&[j[0][0], j[0][1], j[1][0], j[1][1]]);
+        }
+    }
+}
+
+/// A layout as `(group, count)` pairs.
+pub type Pairs = &'static [(&'static str, usize)];
+/// A parameter count and the layout it is read as.
+pub type InferredLayout = (usize, Pairs);
+
+/// Counts read as a layout by convention where the model's own `layout_for_count` refuses
+/// to guess, per model: Brown's from OpenCV's vector lengths (the same groups in the core's
+/// order) and 1 to 3 values as a purely radial model (PhotoModeler's and Drap & Lefèvre's
+/// k1..k3). `ld.model("brown", params)` reads these; any other count needs a layout.
+pub static INFERRED_LAYOUTS: &[(&str, &[InferredLayout])] = &[(
+    "brown",
+    &[
+        (1, &[("k", 1)]),
+        (2, &[("k", 2)]),
+        (3, &[("k", 3)]),
+        (4, &[("k", 2), ("p", 2)]),
+        (5, &[("k", 3), ("p", 2)]),
+        (8, &[("k", 3), ("d", 3), ("p", 2)]),
+        (12, &[("k", 3), ("d", 3), ("p", 2), ("s", 4)]),
+        (14, &[("k", 3), ("d", 3), ("p", 2), ("s", 4), ("tilt", 2)]),
+    ],
+)];
+
+/// Counts up to which [`count_rules`] looks for the parameter counts a model accepts. The
+/// largest fixed set registered is COLMAP's RAD_TAN_THIN_PRISM_FISHEYE with 12; the test
+/// `fixed_counts_are_the_only_counts_up_to_max_group` holds every fixed-set model to
+/// accepting no other count up to [`MAX_GROUP`], so a larger bound would find nothing more.
+pub const COUNT_PROBE: usize = 64;
+
+/// What a model's parameter count says about its layout: the facts the Python family table
+/// (`lensdist.model.family`) reads instead of trying counts itself.
+#[derive(Clone, Debug)]
+pub struct CountRules {
+    /// The only count the model accepts, for a model with a fixed set of parameters.
+    pub fixed: Option<usize>,
+    /// The fewest parameters whose layout follows from the count (the unified model's ξ
+    /// alone; a fixed set's count); `None` when no count up to [`COUNT_PROBE`] does.
+    pub fewest: Option<usize>,
+    /// Parameters beyond the layout's groups (the unified model's ξ), from its examples.
+    pub ungrouped: usize,
+    /// Counts read as a layout by convention ([`INFERRED_LAYOUTS`]), lowest first.
+    pub inferred: Vec<(usize, Layout)>,
+}
+
+/// [`CountRules`] of one registry entry.
+pub fn count_rules(entry: &ModelEntry) -> CountRules {
+    let accepted: Vec<usize> = (1..=COUNT_PROBE)
+        .filter(|&n| (entry.layout_for_count)(n).is_ok())
+        .collect();
+    let fixed = match accepted.as_slice() {
+        [n] => Some(*n),
+        _ => None,
+    };
+    let ungrouped = (entry.examples)()
+        .first()
+        .map_or(0, |e| e.params.len().saturating_sub(e.layout.0.values().sum()));
+    let inferred = INFERRED_LAYOUTS
+        .iter()
+        .filter(|(name, _)| *name == entry.name)
+        .flat_map(|(_, rows)| rows.iter().map(|(n, pairs)| (*n, Layout::from_pairs(pairs))))
+        .collect();
+    CountRules {
+        fixed,
+        fewest: accepted.first().copied(),
+        ungrouped,
+        inferred,
+    }
+}
+
+#[cfg(test)]
+mod count_rule_tests {
+    use super::*;
+
+    #[test]
+    fn fixed_counts_are_the_only_counts_up_to_max_group() {
+        for e in REGISTRY {
+            if let Some(n) = count_rules(e).fixed {
+                let others: Vec<usize> = (0..=MAX_GROUP)
+                    .filter(|&m| m != n && (e.layout_for_count)(m).is_ok())
+                    .collect();
+                assert!(
+                    others.is_empty(),
+                    "{}: fixed at {n} but also accepts {others:?}",
+                    e.name
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn the_rules_match_the_models() {
+        let rules = |name: &str| count_rules(entry(name).unwrap());
+        assert_eq!(rules("ma5").fixed, Some(1));
+        assert_eq!(rules("mallon5").fixed, Some(6));
+        assert_eq!(rules("rad_tan_thin_prism_fisheye").fixed, Some(12));
+        assert_eq!(rules("radial").fixed, None);
+        assert_eq!(rules("brown").fixed, None);
+        assert_eq!(rules("brown").fewest, None);
+        assert_eq!((rules("unified").fixed, rules("unified").fewest), (None, Some(1)));
+        assert_eq!(rules("polynomial").fewest, Some(2));
+        assert_eq!(rules("unified").ungrouped, 1);
+        assert_eq!(rules("eucm").ungrouped, 0);
+        let brown = rules("brown").inferred;
+        assert_eq!(brown.len(), 8);
+        assert_eq!(brown[4].0, 5);
+        assert_eq!((brown[4].1.get("k"), brown[4].1.get("p")), (3, 2));
+        assert!(rules("radial").inferred.is_empty());
+        // Every inferred layout holds the count it is read from.
+        for e in REGISTRY {
+            for (n, l) in count_rules(e).inferred {
+                assert_eq!(l.0.values().sum::<usize>(), n, "{}", e.name);
+            }
         }
     }
 }

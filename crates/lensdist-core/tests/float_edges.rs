@@ -259,7 +259,7 @@ fn the_domain_scan_survives_an_overflowing_determinant() {
 
 #[test]
 fn simd_names_parse_and_unknown_ones_are_reported() {
-    use lensdist_core::batch::{simd_cap, Simd};
+    use lensdist_core::simd::{simd_cap, Simd};
     assert_eq!(simd_cap(None), Ok(None));
     assert_eq!(simd_cap(Some("")), Ok(None));
     assert_eq!(simd_cap(Some("scalar")), Ok(Some(Simd::Baseline)));

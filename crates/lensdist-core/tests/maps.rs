@@ -1,12 +1,12 @@
 //! Image maps: every model's map equals its batch kernel on the same pixels (rounded to
 //! float32), for both directions, whatever the thread count and the row length.
 
-use lensdist_core::batch::{Affine, Frame};
+use lensdist_core::affine::{Affine, AffinePair};
 use lensdist_core::{InfoOut, InverseOptions, MapKind, REGISTRY};
 
 /// Pixels → normalized coordinates and back of a 500 px focal camera.
-fn frame() -> Frame {
-    Frame {
+fn frame() -> AffinePair {
+    AffinePair {
         pre: Affine([1.0 / 500.0, 0.0, -31.5 / 500.0, 0.0, 1.0 / 500.0, -23.5 / 500.0]),
         post: Affine([500.0, 0.0, 31.5, 0.0, 500.0, 23.5]),
     }

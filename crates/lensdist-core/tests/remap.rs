@@ -4,7 +4,7 @@
 //! for bit on every sample type and channel count, and the fused path equals map + remap
 //! bit for bit on every registered model.
 
-use lensdist_core::batch::{Affine, Frame};
+use lensdist_core::affine::{Affine, AffinePair};
 use lensdist_core::{
     remap, Border, Buffers, Image, Interpolation, InverseOptions, MapKind, Resample, Sample, REGISTRY,
 };
@@ -306,7 +306,7 @@ fn vector_blocks_equal_the_scalar_code() {
 #[test]
 fn fused_equals_map_then_remap_for_every_model() {
     let (w, h) = (48usize, 36usize);
-    let fr = Frame {
+    let fr = AffinePair {
         pre: Affine([1.0 / 40.0, 0.0, -23.5 / 40.0, 0.0, 1.0 / 40.0, -17.5 / 40.0]),
         post: Affine([40.0, 0.0, 23.5, 0.0, 40.0, 17.5]),
     };

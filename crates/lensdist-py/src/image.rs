@@ -1,8 +1,7 @@
 //! Image buffers for the resampling kernels: NumPy (H, W, C) arrays of uint8, uint16 or
 //! float32 at any strides read in place, outputs allocated as new C-contiguous arrays.
 
-use lensdist_core::batch::Frame;
-use lensdist_core::{remap, Border, Buffers, DynModel, Image, Interpolation, MapKind, Resample, Sample};
+use lensdist_core::{remap, Border, Buffers, DynModel, Image, Interpolation, MapSpec, Resample, Sample};
 use numpy::{Element, PyArray3, PyArrayMethods, PyReadonlyArray3, PyUntypedArrayMethods};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
@@ -159,25 +158,30 @@ pub fn remap_image<'py>(
 }
 
 /// `CoreModel.remap_image`: `src` resampled at the model's map of each pixel of a new
-/// `width` × `height` image, the map computed chunk by chunk inside the kernel.
-#[allow(clippy::too_many_arguments)]
+/// `map.width` × `map.height` image, the map computed chunk by chunk inside the kernel.
 pub fn remap_fused<'py>(
     py: Python<'py>,
     model: &dyn DynModel,
-    kind: &MapKind,
-    frame: &Frame,
+    map: &MapSpec,
     src: &Bound<'py, PyAny>,
-    width: usize,
-    height: usize,
     how: &Resample,
     threads: usize,
 ) -> PyResult<(Py<PyAny>, usize)> {
+    let (width, height) = (map.width, map.height);
     macro_rules! go {
         ($a:expr, $variant:ident, $t:ty) => {{
             let img = view(&$a)?;
             let (arr, buf) = output::<$t>(py, width, height, img.channels())?;
             let n = run_kernel(py, || {
-                model.remap_fused(kind, frame, Buffers::$variant(img, buf), width, height, how, threads)
+                model.remap_fused(
+                    &map.kind,
+                    &map.affine,
+                    Buffers::$variant(img, buf),
+                    width,
+                    height,
+                    how,
+                    threads,
+                )
             })?;
             Ok((arr.into_any().unbind(), n))
         }};

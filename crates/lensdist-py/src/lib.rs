@@ -1,8 +1,8 @@
 //! Python bindings of lensdist-core: thin wrappers that check buffers, release the GIL and
 //! hand NumPy arrays back. The Python package `lensdist` holds the user-facing API.
 
-use lensdist_core::batch::MAX_THREADS;
-use lensdist_core::batch::{Affine, Frame};
+use lensdist_core::pool::MAX_THREADS;
+use lensdist_core::{Affine, AffinePair, MapSpec};
 use lensdist_core::{Direction, DynModel, InfoOut, InverseOptions, Layout, MapKind, Status, REGISTRY};
 use numpy::ndarray::{Dim, Dimension};
 use numpy::npyffi::{get_type_object, npy_intp, NpyTypes, PY_ARRAY_API};
@@ -59,6 +59,29 @@ fn layout_for(name: &str, n: usize) -> PyResult<BTreeMap<String, usize>> {
     (entry.layout_for_count)(n)
         .map(|l| l.0)
         .map_err(|e| PyValueError::new_err(e.0))
+}
+
+/// A row of [`model_table`].
+type ModelRow = (
+    String,
+    Option<usize>,
+    Option<usize>,
+    usize,
+    Vec<(usize, BTreeMap<String, usize>)>,
+);
+
+/// Each model's count rules (`lensdist_core::registry::count_rules`), in registry order:
+/// `[(name, fixed_count or None, fewest or None, ungrouped, [(count, layout)])]`.
+#[pyfunction]
+fn model_table() -> Vec<ModelRow> {
+    REGISTRY
+        .iter()
+        .map(|e| {
+            let r = lensdist_core::registry::count_rules(e);
+            let inferred = r.inferred.into_iter().map(|(n, l)| (n, l.0)).collect();
+            (e.name.to_string(), r.fixed, r.fewest, r.ungrouped, inferred)
+        })
+        .collect()
 }
 
 /// One model's example parameter sets, as the shared test suite uses them:
@@ -354,17 +377,13 @@ impl CoreModel {
             let threads = check_threads(threads)?;
             let how = image::resample(interpolation, cubic_a, border, fill)?;
             let kind = self.map_kind(py, inverse, max_iterations)?;
-            image::remap_fused(
-                py,
-                &*self.model,
-                &kind,
-                &frame(pre, post),
-                src,
+            let map = MapSpec {
+                kind,
+                affine: frame(pre, post),
                 width,
                 height,
-                &how,
-                threads,
-            )
+            };
+            image::remap_fused(py, &*self.model, &map, src, &how, threads)
         })
     }
 
@@ -428,8 +447,8 @@ type Flags<'py> = (
     Bound<'py, PyArray1<f64>>,
 );
 
-fn frame(pre: Option<[f64; 6]>, post: Option<[f64; 6]>) -> Frame {
-    Frame {
+fn frame(pre: Option<[f64; 6]>, post: Option<[f64; 6]>) -> AffinePair {
+    AffinePair {
         pre: pre.map(Affine).unwrap_or_default(),
         post: post.map(Affine).unwrap_or_default(),
     }
@@ -463,10 +482,10 @@ unsafe fn slice_of<'a, T: numpy::Element>(arr: &Bound<'_, PyArray1<T>>, n: usize
 /// The vector instruction set of the batch inverse: "avx512", "avx2" or "baseline".
 #[pyfunction]
 fn simd() -> &'static str {
-    match lensdist_core::batch::simd() {
-        lensdist_core::batch::Simd::Avx512 => "avx512",
-        lensdist_core::batch::Simd::Avx2 => "avx2",
-        lensdist_core::batch::Simd::Baseline => "baseline",
+    match lensdist_core::simd::simd() {
+        lensdist_core::simd::Simd::Avx512 => "avx512",
+        lensdist_core::simd::Simd::Avx2 => "avx2",
+        lensdist_core::simd::Simd::Baseline => "baseline",
     }
 }
 
@@ -497,6 +516,7 @@ fn _test_panic(py: Python<'_>, message: String) -> PyResult<()> {
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(models, m)?)?;
     m.add_function(wrap_pyfunction!(layout_for, m)?)?;
+    m.add_function(wrap_pyfunction!(model_table, m)?)?;
     m.add_function(wrap_pyfunction!(examples, m)?)?;
     m.add_class::<CoreModel>()?;
     m.add_function(wrap_pyfunction!(inverse_series, m)?)?;

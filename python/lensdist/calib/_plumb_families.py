@@ -27,13 +27,16 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .._model import Model
-from ..fit import DEFAULT_ORDER, _build, _exponents, n_params
+from ..fitting.fitter import build as _fit_build
+from ..model.family import families, family_of
 
-#: Families a shift of the centre maps into themselves: their centre is not identifiable.
-TRANSLATION_INVARIANT = frozenset({"polynomial", "rational"})
+#: Families a shift of the centre maps into themselves: their centre is not identifiable
+#: (``Family.translation_invariant``).
+TRANSLATION_INVARIANT = frozenset(n for n, f in families().items() if f.translation_invariant)
 #: Families not covariant under a change of length unit although their parameters'
-#: units say they are (FOV's tan(ω/2) normalization): fitted in pixels, not rescaled.
-NOT_RESCALABLE = frozenset({"fov"})
+#: units say they are (FOV's tan(ω/2) normalization): fitted in pixels, not rescaled
+#: (``Family.rescalable``).
+NOT_RESCALABLE = frozenset(n for n, f in families().items() if not f.rescalable)
 
 
 @dataclass(frozen=True)
@@ -61,30 +64,11 @@ class Gauge:
 
 
 def gauge(family: str, order: int) -> Gauge:
-    n = n_params(family, order)
-    if family in ("radial", "division"):
-        name = "k0" if family == "radial" else "d0"
-        return Gauge(family, order, n, (0,), (1.0,), f"{name} = 1: the lines do not fix a scale")
-    if family == "fov":
-        return Gauge(family, order, n, (0,), (0.0,), "k0 = 0: barely separable from ω")
-    if family in ("polynomial", "rational"):
-        groups = 2 if family == "polynomial" else 3
-        t = len(_exponents(order))
-        # The last three monomials of each group are x, y, 1 (docs/models.md's order).
-        fixed, values = [], []
-        for g in range(groups):
-            fixed += [g * t + t - 3, g * t + t - 2, g * t + t - 1]
-            values += [1.0 if g == 0 else 0.0, 1.0 if g == 1 else 0.0, 1.0 if g == 2 else 0.0]
-        what = "affine map" if family == "polynomial" else "homography"
-        return Gauge(
-            family,
-            order,
-            n,
-            tuple(fixed),
-            tuple(values),
-            f"constant and linear terms = identity: the lines do not fix an {what} after it",
-        )
-    return Gauge(family, order, n, (), (), "")
+    """The family table's plumb-line gauge of ``family`` at ``order``
+    (``Family.plumb_gauge``)."""
+    f = family_of(family, "fit_plumb_line")
+    fixed, values, why = f.plumb_gauge(order)
+    return Gauge(family, order, f.count(order), fixed, values, why)
 
 
 def check_family(family: str, order: int, start: Model) -> None:
@@ -101,7 +85,7 @@ def check_family(family: str, order: int, start: Model) -> None:
             "which lines alone do not give; fit a family in pixels (radial, division, "
             "brown, polynomial, …) and convert it"
         )
-    if family in ("polynomial", "rational") and order < 2:
+    if family_of(family, "fit_plumb_line").monomial_groups and order < 2:
         raise ValueError(
             f"fit_plumb_line: a {family} model of order {order} is all gauge (its constant "
             "and linear terms are what lines cannot see); give order ≥ 2"
@@ -109,18 +93,12 @@ def check_family(family: str, order: int, start: Model) -> None:
 
 
 def orders(family: str, order: int | None) -> list[int]:
-    """The orders the fit climbs, lowest first (as ``ld.fit`` does)."""
-    if family in DEFAULT_ORDER:
-        o = DEFAULT_ORDER[family] if order is None else order
-        if isinstance(o, bool) or not isinstance(o, int) or o < 1:
-            raise ValueError(
-                f"fit_plumb_line: order must be a positive integer for {family}, got {o!r}"
-            )
-        low = 2 if family in ("polynomial", "rational") else 1
-        return list(range(min(low, o), o + 1))
-    if order is not None:
-        raise ValueError(f"fit_plumb_line: {family} has a fixed set of parameters; omit order")
-    return [0]
+    """The orders the fit climbs, lowest first (as ``ld.fit`` does; a monomial family from
+    order 2, its order 1 being all gauge)."""
+    f = family_of(family, "fit_plumb_line")
+    steps = f.orders(order, "fit_plumb_line", omit="omit order")
+    low = 2 if f.monomial_groups else 1
+    return [o for o in steps if o >= min(low, steps[-1])]
 
 
 def build(
@@ -130,4 +108,4 @@ def build(
     center: tuple[float, float] | None,
 ) -> Model:
     """``family`` from ld.fit's parameter vector at an order (Brown: k…, p1, p2)."""
-    return _build(family, theta, direction, center)
+    return _fit_build(family, theta, direction, center)

@@ -15,7 +15,8 @@ from numpy.typing import NDArray
 
 from .._model import Model
 from ..camera import Camera
-from ..fit import one_blas_thread
+from ..fitting.linear import one_blas_thread
+from ..zoo import describe
 from . import _domain, _families, _inputs, _lm, _planarity, _projection, _uncertainty, _zhang
 from ._lm import Index, Mask
 from ._projection import INTRINSICS, Family
@@ -161,7 +162,7 @@ def _family(
     """The family to calibrate, its parameters from ``init`` (``None``: the neutral start)
     and what to warn about."""
     if not isinstance(model, str):
-        raise ValueError(f"model: expected a registry name or spec string, got {model!r}")
+        raise ValueError(f"model: expected a registry name or spec string, got {describe(model)}")
     name, spec_layout = parse_model(model) if ":" in model else (model, None)
     default = _families.check_family(name)
     if direction is not None and direction not in ("distortion", "correction"):

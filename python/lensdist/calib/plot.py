@@ -38,7 +38,7 @@ _TAB20_REDS = (6, 7)
 
 def view_colours(n: int) -> Any:
     """The colours of ``n`` views (RGBA rows), cycling through tab20 less its reds."""
-    from ..plots import _pyplot
+    from .._plotting import _pyplot
 
     table = _pyplot().get_cmap("tab20")(np.arange(20))
     keep = np.array([i for i in range(20) if i not in _TAB20_REDS])
@@ -87,7 +87,7 @@ def plot_calibration(
     """Three panels into ``path`` (atomically): residual vectors of every view at their
     observed points (scaled, with a key), the observed points over the image rectangle
     (coverage), and the projection's 1σ uncertainty over the frame (px)."""
-    from ..plots import _pyplot, save
+    from .._plotting import _pyplot, save
 
     plt = _pyplot()
     cam = cal.camera

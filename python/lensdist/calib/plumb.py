@@ -24,9 +24,14 @@ from scipy.optimize import least_squares
 
 from .._model import Model, check_direction
 from ..camera import Camera
-from ..fit import LM_EVALS_PER_PARAM, LM_TOL, FitResult, _identity, _pad, _threads, one_blas_thread
+from ..fitting.fitter import FitResult
+from ..fitting.fitter import identity as _identity
+from ..fitting.fitter import pad as _pad
+from ..fitting.linear import one_blas_thread
+from ..fitting.linear import threads as _threads
+from ..fitting.lm import LM_EVALS_PER_PARAM, LM_TOL
 from ..zoo import model as build_model
-from ..zoo import registry
+from ..zoo import registry, unknown_model
 from . import _plumb_families as fam
 from ._plumb_lines import MIN_POINTS, Lines, as_lines, fit_lines, scaled, scaled_jacobian
 
@@ -170,10 +175,7 @@ def _fit(
     init: Model | Sequence[float] | None,
 ) -> FitResult:
     if registry().get(family) is None:
-        raise ValueError(
-            f"fit_plumb_line: unknown family {family!r}; the registered models are "
-            f"{list(registry())}"
-        )
+        raise unknown_model(family, "fit_plumb_line")
     check_direction(direction)
     ls = as_lines(lines, "lines")
     if ls.n_lines < 2:

@@ -418,7 +418,7 @@ def run(a: argparse.Namespace) -> int:
     refuse_same_file([a.output, a.plot], paths)
     fmt = _output_format(a, spec, fam, fixed)
     if a.plot:
-        from ..plots import check_plot
+        from .._plotting import check_plot
 
         check_plot(a.plot)
     progress = not a.no_progress and sys.stderr is not None and sys.stderr.isatty()

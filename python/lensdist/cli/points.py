@@ -13,7 +13,6 @@ from .._model import DIRECTIONS, Model
 from ..brown import Brown
 from ..camera import Camera
 from ..pixels import distort_pixels, undistort_pixels
-from ..pointio import FORMATS, output_format, read_points, write_points
 from ._common import (
     MAX_THREADS,
     CliError,
@@ -25,6 +24,7 @@ from ._common import (
     say,
     threads_arg,
 )
+from .pointio import FORMATS, output_format, read_points, write_points
 
 COMMANDS = ("distort-points", "undistort-points")
 

@@ -8,7 +8,7 @@ from collections.abc import Callable
 from typing import Any
 
 from .._atomic import OutputError, atomic_path, atomic_write, check_output, refuse_same_file
-from ..plots import check_plot
+from .._plotting import check_plot
 
 
 def add_parser(sub: Any) -> None:

@@ -1,13 +1,19 @@
 """Camera files of other tools: one module per tool, each exporting ``FORMATS`` (its
 :class:`Format` entries), gathered in the one table below that ``ld.formats()``, format
 detection, ``ld.read``/``ld.write`` and the CLI read. docs/formats.md describes every
-format with its conventions and their sources."""
+format with its conventions and their sources.
+
+A format is one module plus one line of ``MODULES`` (docs/formats.md, "Adding a format").
+A project format adds the hooks ``Format.image_cameras`` (which camera each image has:
+a :class:`Project`) and ``Format.write_project`` (the tool's files beside a batch's
+outputs: :class:`ProjectFiles`), described in ``_base``; the image batches ask only these.
+Numbers and fields are parsed in ``_fields``."""
 
 from __future__ import annotations
 
 from importlib import import_module
 
-from ._base import Format, FormatError, NotRepresentable
+from ._base import Format, FormatError, NotRepresentable, Project, ProjectFiles
 
 #: The tools' modules, in the order ``ld.formats()`` lists them and detection tries them.
 MODULES = (
@@ -49,4 +55,13 @@ def get(name: str) -> Format:
     return t[name]
 
 
-__all__ = ["MODULES", "Format", "FormatError", "NotRepresentable", "get", "table"]
+__all__ = [
+    "MODULES",
+    "Format",
+    "FormatError",
+    "NotRepresentable",
+    "Project",
+    "ProjectFiles",
+    "get",
+    "table",
+]

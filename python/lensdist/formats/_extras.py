@@ -4,10 +4,13 @@ A reader puts the fields of the file it read that an ``ld.Camera`` cannot carry 
 extrinsics (Kalibr's ``T_cn_cnm1``, ``T_cam_imu``), a calibration's board, frame count,
 per-view errors and poses (OpenCV's calibration sample) — in the camera's
 ``source["extras"]``, by name, with their values (a writer of the same format writes them
-back: Kalibr's does). A format's representer keeps ``extras`` only where its writer
-writes them, so what a conversion drops is the difference between the source camera's
-extras and the converted camera's: :func:`dropped_fields`. ``lensdist convert`` lists it
-on stderr and in ``--json``.
+back: Kalibr's does); ROS's reader a rectification or projection matrix that says more
+than the camera. The settings files' readers (ORB-SLAM, CamOdoCal) keep each entry that is
+not the camera's as its text in ``source["kept"]``, whose keys count the same way. A
+format's representer keeps ``extras`` (``kept``) only where its writer writes them, so what
+a conversion drops is the difference between the source camera's extra fields and the
+converted camera's: :func:`dropped_fields`. ``lensdist convert`` lists it on stderr and in
+``--json``.
 """
 
 from __future__ import annotations
@@ -20,10 +23,32 @@ from ..camera import Camera
 EXTRAS = "extras"
 
 
+#: The key under which the settings-file readers (ORB-SLAM, CamOdoCal) keep the text of
+#: each entry that is not the camera's, written back by their own writers.
+KEPT = "kept"
+
+
 def extra_fields(camera: Camera) -> tuple[str, ...]:
-    """The names of the fields of ``camera``'s file that the camera does not carry."""
-    extras = (camera.source or {}).get(EXTRAS)
-    return tuple(str(k) for k in extras) if isinstance(extras, Mapping) else ()
+    """The names of the fields of ``camera``'s file that the camera does not carry: its
+    ``extras`` and the keys of its ``kept`` entries."""
+    src = camera.source or {}
+    extras = src.get(EXTRAS)
+    names = [str(k) for k in extras] if isinstance(extras, Mapping) else []
+    kept = src.get(KEPT)
+    if isinstance(kept, list | tuple):
+        names += [k for k in map(_entry_key, kept) if k is not None]
+    return tuple(names)
+
+
+def _entry_key(entry: object) -> str | None:
+    """The key of a kept entry's text: its first line that is not a comment, up to ":"."""
+    if not isinstance(entry, str):
+        return None
+    for line in entry.splitlines():
+        s = line.strip()
+        if s and not s.startswith("#"):
+            return s.split(":", 1)[0].strip() if ":" in s else None
+    return None
 
 
 def dropped_fields(source: Camera, target: Camera) -> list[str]:
@@ -33,4 +58,4 @@ def dropped_fields(source: Camera, target: Camera) -> list[str]:
     return [k for k in extra_fields(source) if k not in kept]
 
 
-__all__ = ["EXTRAS", "dropped_fields", "extra_fields"]
+__all__ = ["EXTRAS", "KEPT", "dropped_fields", "extra_fields"]

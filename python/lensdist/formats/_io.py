@@ -295,6 +295,9 @@ def read_all_as(
         raise ValueError(f"format {f.name!r} cannot be read")
     if f.binary:
         text = data.decode("latin-1")  # one character per byte
+    # The reader has the text: the bytes (up to the 64 MiB a file may hold) go now, not
+    # after it has made its cameras.
+    del data
     size = None if image_size is None else _image_size(image_size)
     cams = _run_reader(f, text, p, size)
     if not cams:

@@ -61,6 +61,9 @@ from ..brown import Brown
 from ..camera import Camera
 from ..zoo import model as build_model
 from ._base import Format, FormatError, NotRepresentable
+from ._fields import shortest as fmt
+from ._fields import value_integer as integer
+from ._fields import value_number as number
 from .opencv import (
     WIDE,
     Map,
@@ -68,13 +71,10 @@ from .opencv import (
     canonical_fisheye,
     exact_or_none,
     fitted,
-    fmt,
-    integer,
     line_of,
     mark,
     no_skew,
     normalized,
-    number,
     one_camera,
     opencv_vector,
     yaml_name,

@@ -106,6 +106,13 @@ the doubles as stored) and written with ``repr`` (shortest round trip), so
 ``camera.source``; writing that camera back reproduces them digit for digit (e.g. "540",
 not "540.0").
 
+**Large files.** A camera list of one camera per image (a bundle adjustment's 700,000) is
+read in arrays where every line is well formed and every camera of the pinhole or Brown
+models passes the constructor's checks in arrays (``formats/_colmap_columns.py``); any
+other file, and any camera at a bound, goes through the constructor one at a time, which
+names the first fault's line. The answer is the same either way (tested camera by camera
+and on mutated files); BENCHMARKS.md has the times.
+
 **Writing other cameras.** The writer picks the smallest COLMAP model that holds the
 camera exactly: SIMPLE_PINHOLE / PINHOLE without distortion; SIMPLE_RADIAL / RADIAL when
 fx = fy and the model is radial k1 (k2); OPENCV for k1, k2, p1, p2; FULL_OPENCV for up
@@ -140,7 +147,9 @@ from ..brown import Brown
 from ..camera import Camera, _renamed
 from ..zoo import model as build_model
 from ..zoo import registry
-from ._base import Format, FormatError, NotRepresentable
+from . import _colmap_columns
+from ._base import Format, FormatError, NotRepresentable, Project, ProjectFiles
+from ._fields import DECIMAL, DIGITS, token_count, token_number
 from ._gc import without_gc
 from ._represent import fit_best
 
@@ -224,8 +233,8 @@ HEADER = (
 )
 
 #: A decimal number as C++ streams write it (no underscores, no hex, no nan/inf).
-NUMBER = re.compile(r"[+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?")
-_INT = re.compile(r"\d+")
+NUMBER = DECIMAL
+_INT = DIGITS
 _LINE = re.compile(r"\s*\d+\s+([A-Z_]+)\s+\d+\s+\d+(?:\s+\S+)*\s*")
 #: COLMAP's camera_t is uint32 (``util/types.h``), in cameras.txt and cameras.bin alike;
 #: 0 is a legal id (pycolmap reads it) — only uint32's maximum is COLMAP's invalid id.
@@ -297,7 +306,8 @@ def camera_from_colmap(
         raise ValueError(f"unknown COLMAP camera model {name!r}; the models are {list(MODELS)}")
     if len(params) != len(cm.params):
         raise ValueError(
-            f"{name} takes {len(cm.params)} parameters ({', '.join(cm.params)}), got {len(params)}"
+            f"{name}: expected {len(cm.params)} parameters ({', '.join(cm.params)}), "
+            f"got {len(params)}"
         )
     p = [float(v) for v in params]
     if models is None:
@@ -455,24 +465,20 @@ def _ids(cameras: Mapping[str, Camera]) -> dict[str, int]:
 # --- cameras.txt ----------------------------------------------------------------------------
 
 
-def _number(token: str, path: Path, field: str, line: int) -> float:
-    if not NUMBER.fullmatch(token):
-        raise FormatError(path, f"expected a number, got {token!r}", field=field, line=line)
-    v = float(token)
-    if not math.isfinite(v):
-        raise FormatError(path, f"{token!r} is not a finite number", field=field, line=line)
-    return v
-
-
-def _count(token: str, path: Path, field: str, line: int) -> int:
-    if not _INT.fullmatch(token):
-        raise FormatError(path, f"expected a whole number, got {token!r}", field=field, line=line)
-    return int(token)
+#: The token parsers (``_fields``, where every format's numbers are parsed).
+_number = token_number
+_count = token_count
 
 
 @without_gc
 def read_cameras_text(text: str, path: Path) -> dict[str, Camera]:
     """Every camera of a COLMAP ``cameras.txt``, named by id."""
+    try:
+        # A plain file (every line well formed, every camera passing the checks) in arrays;
+        # the loop below reads any other and names its first fault.
+        return _colmap_columns.read_text(text, MODELS, _columns_maker())
+    except (_colmap_columns.NotPlain, ValueError):
+        pass
     out: dict[str, Camera] = {}
     # The text after the id → the camera checked for it, and the models made.
     made: dict[str, Camera] = {}
@@ -531,7 +537,7 @@ def read_cameras_text(text: str, path: Path) -> dict[str, Camera]:
         if len(params) != len(cm.params):
             raise FormatError(
                 path,
-                f"{name} takes {len(cm.params)} parameters ({', '.join(cm.params)}), got "
+                f"{name}: expected {len(cm.params)} parameters ({', '.join(cm.params)}), got "
                 f"{len(params)}",
                 field="PARAMS",
                 line=i,
@@ -541,7 +547,7 @@ def read_cameras_text(text: str, path: Path) -> dict[str, Camera]:
         ]
         # The file's tokens as one string: a list of them took 600 bytes a camera, a third
         # of what 700,000 cameras of their own need.
-        source = {"colmap_model": name, "colmap_params": " ".join(params), "size": (w, h)}
+        source = _colmap_columns.ColmapSource(name, " ".join(params), (w, h))
         try:
             cam = camera_from_colmap(name, (w, h), values, key, source, models)
         except ValueError as e:
@@ -550,6 +556,19 @@ def read_cameras_text(text: str, path: Path) -> dict[str, Camera]:
             made[head[1]] = cam
         out[key] = cam
     return out
+
+
+def _columns_maker() -> _colmap_columns.Make:
+    """The constructor's camera of one row, for ``_colmap_columns`` (its prototypes and
+    the rows its array checks leave to the constructor), sharing models as the loop does."""
+    models: dict[tuple[Any, ...], Model | None] = {}
+
+    def make(
+        name: str, size: tuple[int, int], values: list[float], key: str, source: Mapping[str, Any]
+    ) -> Camera:
+        return camera_from_colmap(name, size, values, key, source, models)
+
+    return make
 
 
 def _first_line(text: str, key: str) -> int:
@@ -605,6 +624,11 @@ def read_cameras_binary(text: str, path: Path) -> dict[str, Camera]:
             path, f"truncated at byte {at} (needs {n} more bytes for {what})", field=what
         )
 
+    try:
+        # One model's records, all passing the checks, in arrays (see read_cameras_text).
+        return _colmap_columns.read_binary(data, MODELS_BY_ID, _columns_maker())
+    except (_colmap_columns.NotPlain, ValueError):
+        pass
     if size < 8:
         raise short(8, "number of cameras")
     (count,) = struct.unpack_from("<Q", data, 0)
@@ -647,11 +671,9 @@ def read_cameras_binary(text: str, path: Path) -> dict[str, Camera]:
         at = end
         if not all(map(isfinite, values)):
             raise FormatError(path, f"non-finite parameter {values}", field=f"camera {key} params")
-        source = {
-            "colmap_model": cm.name,
-            "colmap_params": " ".join(map(repr, values)),
-            "size": (w, h),
-        }
+        # The doubles themselves (written back with repr): a string of them cost 2 µs a
+        # camera.
+        source = _colmap_columns.ColmapSource(cm.name, tuple(values), (w, h))
         try:
             cam = camera_from_colmap(cm.name, (w, h), values, key, source, models)
         except ValueError as e:
@@ -949,6 +971,137 @@ def colmap_image_files(model_dir: str | Path, image_dir: str | Path) -> dict[str
     return out
 
 
+# --- a model as a project of image batches (the registry's hooks) -----------------------
+
+#: COLMAP's pixel origin is the corner of the first pixel, lensdist's (OpenCV's) its centre.
+PIXEL_ORIGIN = 0.5
+#: A model's files besides cameras and images, copied unchanged into the output model:
+#: points3D, and the rigs and frames newer COLMAPs write.
+MODEL_EXTRAS = ("points3D", "rigs", "frames")
+#: The formats whose output cameras make an output model with the images file beside them.
+_MODEL_FORMATS = ("colmap", "colmap-bin")
+
+
+def _model_dir(project: Project) -> Path:
+    return project.path if project.path.is_dir() else project.path.parent
+
+
+def project_of(path: Path) -> Project | None:
+    """The registry's project hook (``Format.image_cameras``): a model folder, or its
+    cameras file with ``images.txt`` or ``images.bin`` beside it, as a project — its
+    images by name (a path under the image folder) on their cameras, every camera by id.
+    A cameras file alone is a camera file (None)."""
+    from ._io import read_all  # (_io imports the format modules)
+
+    d = path if path.is_dir() else path.parent
+    if not path.is_dir() and not any((d / n).is_file() for n in ("images.txt", "images.bin")):
+        return None
+    cams_path, fmt = colmap_cameras_file(d)
+
+    def image_files(image_dir: Path) -> dict[str, Path]:
+        return colmap_image_files(d, image_dir)
+
+    return Project(
+        tool="colmap",
+        path=path,
+        images=colmap_image_cameras(d),
+        cameras=read_all(cams_path, fmt),
+        # A folder's cameras are in the form COLMAP reads; a file's, its own.
+        format=fmt if path.is_dir() else None,
+        listing=colmap_images_file(d),
+        files=tuple(e for e in d.iterdir() if e.is_file()),
+        image_files=image_files,
+    )
+
+
+def _moved_points(cam: Camera, new: Camera, xy: np.ndarray) -> tuple[np.ndarray, int]:
+    """COLMAP 2-D points ``xy`` (N×2, COLMAP's origin) of camera ``cam`` at their ideal
+    positions in ``new``; a point with none keeps its position and is counted."""
+    uv = cam.undistort_pixels(xy - PIXEL_ORIGIN, new)
+    moved = np.asarray(uv, dtype=float) + PIXEL_ORIGIN
+    ok = np.isfinite(moved).all(axis=1)
+    moved[~ok] = xy[~ok]
+    return moved, int((~ok).sum())
+
+
+def images_for_outputs(
+    model_dir: Path,
+    cams: Mapping[str, Camera],
+    news: Mapping[str, Camera],
+    undistort: bool,
+) -> tuple[str, bytes, int]:
+    """The file name and content of the image list of a batch's output model, in the
+    input's form (``images.txt`` or ``images.bin``), and the number of 2-D points left as
+    they were: ids, names and poses as they were; with ``undistort``, every 2-D point of
+    an image on camera id ``cams[id]`` moved to its ideal position in ``news[id]`` (a point
+    with none keeps its position and is counted)."""
+    path = colmap_images_file(model_dir)
+    if path.suffix.lower() == ".bin":
+        if not undistort:
+            return path.name, path.read_bytes(), 0
+        images = read_images_binary(path)
+        bad = 0
+        for im in images:
+            if len(im.points):
+                xy = np.stack([im.points["x"], im.points["y"]], axis=1)
+                moved, n = _moved_points(cams[str(im.camera_id)], news[str(im.camera_id)], xy)
+                bad += n
+                im.points["x"], im.points["y"] = moved[:, 0], moved[:, 1]
+        return path.name, write_images_binary(images), bad
+    text = path.read_text(encoding="utf-8-sig", errors="surrogateescape")
+    if not undistort:
+        return path.name, text.encode("utf-8", "surrogateescape"), 0
+    lines = text.splitlines()
+    out: list[str] = []
+    bad = 0
+    i = 0
+    while i < len(lines):
+        line = lines[i]
+        out.append(line)
+        i += 1
+        s = line.strip()
+        if not s or s.startswith("#"):
+            continue
+        cid = s.split(maxsplit=9)[8]
+        if i >= len(lines):
+            break
+        fields = lines[i].split()
+        i += 1
+        if not fields:
+            out.append(lines[i - 1])
+            continue
+        if len(fields) % 3:
+            raise FormatError(path, "expected POINTS2D as X Y POINT3D_ID triples", line=i)
+        xy = np.array([[float(fields[j]), float(fields[j + 1])] for j in range(0, len(fields), 3)])
+        moved, n = _moved_points(cams[cid], news[cid], xy)
+        bad += n
+        for k in range(len(moved)):
+            fields[3 * k] = repr(float(moved[k, 0]))
+            fields[3 * k + 1] = repr(float(moved[k, 1]))
+        out.append(" ".join(fields))
+    return path.name, ("\n".join(out) + "\n").encode("utf-8", "surrogateescape"), bad
+
+
+def write_project(
+    project: Project, camera_format: str, new_cameras: Mapping[str, Camera], undistort: bool
+) -> ProjectFiles | None:
+    """The registry's project hook (``Format.write_project``): where the outputs' cameras
+    are a COLMAP cameras file, the rest of an output model beside it — the image list
+    (:func:`images_for_outputs`) and the model's other files (:data:`MODEL_EXTRAS`, in the
+    image list's form) unchanged, as ids and 3-D points are as they were."""
+    if camera_format not in _MODEL_FORMATS:
+        return None
+    d = _model_dir(project)
+    name, data, bad = images_for_outputs(d, project.cameras, new_cameras, undistort)
+    ext = Path(name).suffix
+    note = f"{bad} 2-D point(s) of {name} have no ideal position: kept as they were"
+    return ProjectFiles(
+        files=((name, data),),
+        copies=tuple((d / (stem + ext), stem + ext) for stem in MODEL_EXTRAS),
+        notes=(note,) if bad else (),
+    )
+
+
 FORMATS: tuple[Format, ...] = (
     Format(
         name="colmap",
@@ -959,6 +1112,9 @@ FORMATS: tuple[Format, ...] = (
         write=write_cameras_text,
         represent=represent,
         multi=True,
+        image_cameras=project_of,
+        folders=True,
+        write_project=write_project,
         summary="pixels from the corner of the first pixel (cx − 0.5 on reading); "
         "focal-normalized models, distortion direction but FOV and DIVISION (correction)",
     ),
@@ -971,6 +1127,9 @@ FORMATS: tuple[Format, ...] = (
         write=write_cameras_binary,
         represent=represent,
         multi=True,
+        image_cameras=project_of,
+        folders=True,
+        write_project=write_project,
         summary="cameras.txt's models and origin as little-endian binary",
         binary=True,
     ),
@@ -987,6 +1146,7 @@ __all__ = [
     "colmap_image_files",
     "colmap_images_file",
     "colmap_params",
+    "images_for_outputs",
     "read_colmap_images",
     "read_images_binary",
     "write_images_binary",

@@ -17,6 +17,7 @@ from pathlib import Path
 
 from .._atomic import atomic_write
 from . import MODULES, table
+from ._base import ADDING_DOC
 
 DEFAULT_PATH = Path("docs") / "formats.md"
 
@@ -63,7 +64,7 @@ def render() -> str:
         parts += [f"## {mod} ({names})" if names else f"## {mod}", "", doc, ""]
     from ._io import LIMITS_DOC  # the bounds every reader applies, from their constants
 
-    parts += [LIMITS_DOC.rstrip(), ""]
+    parts += [ADDING_DOC.rstrip(), "", LIMITS_DOC.rstrip(), ""]
     return "\n".join(parts).rstrip() + "\n"
 
 

@@ -68,6 +68,9 @@ from ..brown import Brown
 from ..camera import Camera
 from ..zoo import model as build_model
 from ._base import Format, FormatError, NotRepresentable
+from ._fields import shortest as fmt
+from ._fields import value_integer as integer
+from ._fields import value_numbers as numbers
 from .opencv import (
     WIDE,
     Map,
@@ -76,14 +79,11 @@ from .opencv import (
     canonical_fisheye,
     exact_or_none,
     fitted,
-    fmt,
-    integer,
     kannala_brandt,
     line_of,
     load_yaml,
     mark,
     no_skew,
-    numbers,
     require,
 )
 

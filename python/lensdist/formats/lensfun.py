@@ -175,6 +175,7 @@ import numpy as np
 from ..camera import Camera
 from ..zoo import model as build_model
 from ._base import Format, FormatError, NotRepresentable
+from ._fields import shortest, text_number
 from ._gc import without_gc
 from ._represent import _CRITERION, FIT_POINTS, _Fit, _lsq, _start, shared_fit
 
@@ -293,15 +294,11 @@ def _parse_xml(text: str, path: Path) -> tuple[ET.Element, dict[int, int]]:
 
 
 def _number(path: Path, raw: str | None, what: str, line: int | None) -> float:
+    # An absent attribute or element is "missing"; a present one's text is parsed as
+    # every format's field text is (``_fields``).
     if raw is None:
         raise FormatError(path, "missing", field=what, line=line)
-    try:
-        v = float(raw.strip())
-    except ValueError:
-        raise FormatError(path, f"not a number: {raw!r}", field=what, line=line) from None
-    if not math.isfinite(v):
-        raise FormatError(path, f"not a finite number: {raw!r}", field=what, line=line)
-    return v
+    return text_number(raw, path, what, line)
 
 
 def _aspect(path: Path, raw: str, line: int | None) -> float:
@@ -729,8 +726,7 @@ def _check_writable(cam: Camera) -> None:
         raise NotRepresentable(f"Lensfun cannot hold camera {cam.name!r}: {why}; use ld.convert")
 
 
-def _fmt(x: float) -> str:
-    return repr(float(x))
+_fmt = shortest  # the shortest text that reads back exactly (``_fields``)
 
 
 def _entry_texts(cam: Camera) -> dict[str, Any]:

@@ -90,7 +90,8 @@ import defusedxml.ElementTree as SafeET
 
 from ..brown import Brown
 from ..camera import Camera
-from ._base import Format, FormatError, NotRepresentable
+from ._base import Format, FormatError, NotRepresentable, Project, distinct_cameras
+from ._fields import shortest, text_number, text_positive_integer
 from ._represent import exactly, fit_camera
 
 CONVENTION = "metashape"
@@ -107,35 +108,12 @@ EXACT_LAYOUT = {"k": 4, "p": 4}
 FIT_LAYOUT = {"k": 4, "p": 2}
 
 
-# --- shared helpers (photomodeler.py and pix4d.py use them too) -----------------------
+# --- shared helpers (photomodeler.py and pix4d.py use brown_of too) -------------------
 
-
-def number(text: str | None, path: Path | str, field: str, line: int | None = None) -> float:
-    """``float(text)``, finite, or a ``FormatError`` naming the field and line."""
-    if text is None or not text.strip():
-        raise FormatError(path, "missing value", field=field, line=line)
-    try:
-        v = float(text.strip())
-    except ValueError:
-        raise FormatError(path, f"not a number: {text.strip()!r}", field=field, line=line) from None
-    if not math.isfinite(v):
-        raise FormatError(path, f"not a finite number: {text.strip()!r}", field=field, line=line)
-    return v
-
-
-def integer(text: str | None, path: Path | str, field: str, line: int | None = None) -> int:
-    """A positive whole number (an image size), or a ``FormatError``."""
-    v = number(text, path, field, line)
-    if not v.is_integer() or v <= 0:
-        raise FormatError(
-            path, f"expected a positive whole number, got {v!r}", field=field, line=line
-        )
-    return int(v)
-
-
-def fmt(v: float) -> str:
-    """The shortest text that reads back as the same double."""
-    return repr(float(v))
+#: The old names of the field parsers now in ``_fields`` (kept for one release, issue #22).
+number = text_number
+integer = text_positive_integer
+fmt = shortest
 
 
 def brown_of(camera: Camera, what: str, max_k: int, max_p: int) -> Brown | None:
@@ -235,8 +213,10 @@ def _calibration(
             raise doc.error(child, "given twice", f"{where}{tag}")
         if tag == "resolution" and not standalone:
             size = (
-                integer(child.get("width"), doc.path, f"{where}resolution width", doc.line(child)),
-                integer(
+                text_positive_integer(
+                    child.get("width"), doc.path, f"{where}resolution width", doc.line(child)
+                ),
+                text_positive_integer(
                     child.get("height"), doc.path, f"{where}resolution height", doc.line(child)
                 ),
             )
@@ -261,15 +241,19 @@ def _calibration(
             f"{where}projection",
         )
     vals = {
-        t: number(raw[t], doc.path, f"{where}{t}", doc.line(els[t])) for t in raw if t in NUMERIC
+        t: text_number(raw[t], doc.path, f"{where}{t}", doc.line(els[t]))
+        for t in raw
+        if t in NUMERIC
     }
     if standalone:
         for t in ("width", "height"):
             if t not in vals:
                 raise doc.error(cal, "missing", f"{where}{t}")
         size = (
-            integer(raw["width"], doc.path, f"{where}width", doc.line(els["width"])),
-            integer(raw["height"], doc.path, f"{where}height", doc.line(els["height"])),
+            text_positive_integer(raw["width"], doc.path, f"{where}width", doc.line(els["width"])),
+            text_positive_integer(
+                raw["height"], doc.path, f"{where}height", doc.line(els["height"])
+            ),
         )
     if size is None:
         raise doc.error(cal, "missing", f"{where}resolution")
@@ -351,7 +335,9 @@ def _sensor_props(doc: XmlDoc, sensor: Element, where: str) -> dict[str, float]:
     for prop in sensor.findall("property"):
         n = prop.get("name", "")
         if n in ("pixel_width", "pixel_height", "focal_length"):
-            props[n] = number(prop.get("value"), doc.path, f"{where}property {n}", doc.line(prop))
+            props[n] = text_number(
+                prop.get("value"), doc.path, f"{where}property {n}", doc.line(prop)
+            )
     return props
 
 
@@ -410,6 +396,10 @@ def _project(text: str, path: Path) -> tuple[XmlDoc, dict[str, Camera], dict[tup
                 "properties": props,
                 "covariance": covariance,
             }
+            if covariance is not None:
+                # The calibration's uncertainty: no format lensdist writes holds it, so a
+                # conversion lists it as dropped (formats/_extras.py).
+                extra["extras"] = {"covariance": covariance}
             if cal is not None:
                 extra["class"] = cal.get("class", "adjusted")
                 cam = _calibration(doc, cal, where, False, extra)
@@ -417,8 +407,12 @@ def _project(text: str, path: Path) -> tuple[XmlDoc, dict[str, Camera], dict[tup
                 res = sensor.find("resolution")
                 if res is None or "focal_length" not in props or pitch is None:
                     continue  # nothing to say about this sensor's lens
-                w = integer(res.get("width"), doc.path, f"{where}resolution width", doc.line(res))
-                h = integer(res.get("height"), doc.path, f"{where}resolution height", doc.line(res))
+                w = text_positive_integer(
+                    res.get("width"), doc.path, f"{where}resolution width", doc.line(res)
+                )
+                h = text_positive_integer(
+                    res.get("height"), doc.path, f"{where}resolution height", doc.line(res)
+                )
                 f = props["focal_length"] / pitch[0]
                 cam = Camera(
                     size=(w, h),
@@ -466,6 +460,15 @@ def metashape_image_cameras(path: str | Path) -> dict[str, Camera]:
     return {(f"{lab} ({cid})" if labels.count(lab) > 1 else lab): cam for lab, cid, cam in images}
 
 
+def project_of(path: Path) -> Project:
+    """The registry's project hook (``Format.image_cameras``): the images of a project's
+    ``cameras.xml`` by label → their sensors' cameras (:func:`metashape_image_cameras`)."""
+    images = metashape_image_cameras(path)
+    return Project(
+        tool="metashape", path=path, images=images, cameras=distinct_cameras(images), files=(path,)
+    )
+
+
 # --- writing ----------------------------------------------------------------------------
 
 
@@ -511,7 +514,7 @@ def _texts(camera: Camera, values: Mapping[str, float]) -> dict[str, str]:
     """Each field's text: the file's own where it reads back as the same camera."""
     src = camera.source or {}
     raw: Mapping[str, str] = src.get("raw", {}) or {}
-    out = {t: fmt(v) for t, v in values.items()}
+    out = {t: shortest(v) for t, v in values.items()}
     if src.get("schema") not in (None, "legacy", "offset"):
         return out
 
@@ -604,6 +607,7 @@ def represent(camera: Camera) -> Camera:
     if ex is None:
         ex = fit_camera(camera, "brown", "distortion", "normalized", FIT_LAYOUT)
     src = dict(ex.source or {})
+    src.pop("extras", None)  # the writer writes no covariance: a conversion drops it
     return replace(ex, convention=CONVENTION, source=src or None)
 
 
@@ -640,6 +644,7 @@ FORMATS: tuple[Format, ...] = (
         detect=_detect_project,
         read=_read_project,
         multi=True,
+        image_cameras=project_of,
         summary="every sensor's adjusted (else initial) calibration, as the standalone form",
     ),
 )

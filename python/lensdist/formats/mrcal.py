@@ -26,7 +26,9 @@ OpenCV's. So cx, cy are taken as they are, no shift.
 
 **Kept**: ``extrinsics`` and ``valid_intrinsics_region`` are kept in ``source``; the
 extrinsics are always written back, the region only while the camera still equals the
-one read (it is a contour of *this* calibration's valid area). **Dropped**:
+one read (it is a contour of *this* calibration's valid area); a conversion to another
+format lists both as dropped (the extrinsics only when they are not the reference's
+zeros). **Dropped**:
 ``optimization_inputs``, ``icam_intrinsics`` and ``covariance_intrinsics`` — they describe
 the solve that produced these exact intrinsics, and mrcal's own writer notes that
 modifying the intrinsics invalidates them; a file written by lensdist carries no
@@ -56,17 +58,17 @@ from .._model import Model
 from ..brown import Brown
 from ..camera import Camera
 from ._base import Format, FormatError, NotRepresentable
+from ._fields import shortest as fmt
+from ._fields import value_integer as integer
+from ._fields import value_numbers as numbers
 from .opencv import (
     WIDE,
     canonical_brown,
     exact_or_none,
     fitted,
-    fmt,
-    integer,
     mark,
     no_skew,
     normalized,
-    numbers,
     one_camera,
     opencv_vector,
 )
@@ -180,6 +182,15 @@ def _read(text: str, path: Path) -> dict[str, Camera]:
         "extrinsics": extr,
         "valid_intrinsics_region": region,
     }
+    # What other formats have no place for (formats/_extras.py): the camera's pose, unless
+    # it is the reference's own (all zeros), and the region where the fit is trusted.
+    extras = {
+        k: v
+        for k, v in (("extrinsics", extr), ("valid_intrinsics_region", region))
+        if v is not None and (k != "extrinsics" or any(v))
+    }
+    if extras:
+        source["extras"] = extras
     try:
         cam = Camera(
             size=size,
@@ -257,7 +268,13 @@ def _write(cameras: Mapping[str, Camera]) -> str:
 def _represent(camera: Camera) -> Camera:
     # mrcal has no skew: a skewed camera is fitted with K's skew 0 (never exact).
     src = camera.source or {}
-    keep = {"extrinsics": src.get("extrinsics")} if src.get("format") == "mrcal" else {}
+    keep: dict[str, Any] = {}
+    if src.get("format") == "mrcal":
+        # The extrinsics are written back; the region only with the camera as read.
+        keep["extrinsics"] = src.get("extrinsics")
+        extras = src.get("extras") or {}
+        if "extrinsics" in extras:
+            keep["extras"] = {"extrinsics": extras["extrinsics"]}
     exact = exact_or_none(camera, "brown", {"k": 3, "d": 3, "p": 2, "s": 4}, skew=False)
     if exact is not None:
         return mark(canonical_brown(exact, LENGTHS), camera, "mrcal", format="mrcal", **keep)

@@ -53,7 +53,12 @@ the **pinhole** k1 k2 p1 p2 — OpenCV's default reading — unless the file say
 rounded to float32, as ``cv::FileStorage`` reads them), so every value equals what
 ``cv2.FileStorage(...).getNode(...).mat()`` returns, bit for bit; they are written with
 the shortest repr that reads back to the same double. XML is parsed with ``defusedxml``
-(entity declarations are refused); YAML aliases are refused.
+(entity declarations are refused); YAML aliases are refused. A YAML file as
+``cv::FileStorage`` writes it (top-level keys, matrices and plain scalars only) is read
+without a YAML parser, and a file of indexed cameras only (``K1``/``D1``/``image_width1``…)
+is made in arrays (``formats/_opencv_plain.py``: 60 MB, 202,471 cameras, in a fraction of
+the parser's time and memory); any other text goes to libyaml. The tree, the cameras and
+the errors are the parser's (tested on fixtures and mutated files).
 
 **Written**: one camera in the calibration sample's naming (``image_width``,
 ``image_height``, ``camera_matrix``, ``distortion_coefficients``; ``camera_name`` when the
@@ -77,7 +82,6 @@ k1..k3 d1..d3 p1 p2 when the source has a denominator, otherwise as k1 k2 p1 p2 
 from __future__ import annotations
 
 import json
-import math
 import re
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import replace
@@ -90,8 +94,11 @@ import yaml
 from .._model import Model
 from ..brown import OPENCV_LENGTHS, Brown
 from ..camera import Camera
+from ..model.family import names_where
 from ..zoo import model as build_model
+from . import _opencv_plain
 from ._base import Format, FormatError, NotRepresentable
+from ._fields import shortest, value_integer, value_number, value_numbers
 from ._gc import without_gc
 from ._represent import FITTED, exactly, fit_camera
 
@@ -133,9 +140,6 @@ def _str(text: str, line: int | None) -> Str:
 
 #: Deeper nesting than this is not a camera file (and would only feed a recursion).
 MAX_DEPTH = 64
-
-_FLOAT = re.compile(r"[-+]?(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?")
-_INT = re.compile(r"[-+]?\d+")
 
 # --- YAML -----------------------------------------------------------------------------
 
@@ -198,6 +202,11 @@ def load_yaml(text: str, path: Path) -> Any:
     a float; here nothing is typed until a field asks for a number). OpenCV's
     ``%YAML:1.0`` header (not valid YAML) is blanked first, keeping the line numbers."""
     text = _YAML_HEADER.sub("", text, count=1)
+    # What cv::FileStorage writes, without a parser (formats/_opencv_plain.py); any other
+    # text goes to libyaml.
+    plain = _opencv_plain.entries(text)
+    if plain is not None:
+        return _opencv_plain.tree(plain, Map, Seq, _str)
     _refuse_deep_flow(text, path)
     if _CParser is not None:
         return _load_events(text, path)
@@ -365,47 +374,12 @@ def _walk(node: Any, path: Path, depth: int) -> Any:
 
 # --- numbers --------------------------------------------------------------------------
 
-
-def number(v: Any, path: Path, field: str, line: int | None = None) -> float:
-    """A finite float from a scalar of the file, parsed with ``float`` from its text."""
-    line = getattr(v, "line", None) or line
-    if isinstance(v, bool) or v is None:
-        raise FormatError(path, f"expected a number, got {v!r}", field=field, line=line)
-    if isinstance(v, int | float):
-        x = float(v)
-    elif isinstance(v, str) and _FLOAT.fullmatch(v.strip()):
-        x = float(v.strip())
-    else:
-        raise FormatError(path, f"expected a number, got {v!r}", field=field, line=line)
-    if not math.isfinite(x):
-        raise FormatError(path, f"expected a finite number, got {v!r}", field=field, line=line)
-    return x
-
-
-def integer(v: Any, path: Path, field: str, line: int | None = None) -> int:
-    """An integer (written as one, or as a float with an integer value)."""
-    line = getattr(v, "line", None) or line
-    if isinstance(v, int) and not isinstance(v, bool):
-        return v
-    if isinstance(v, str) and _INT.fullmatch(v.strip()):
-        return int(v.strip())
-    x = number(v, path, field, line)
-    if not x.is_integer():
-        raise FormatError(path, f"expected an integer, got {v!r}", field=field, line=line)
-    return int(x)
-
-
-def numbers(v: Any, path: Path, field: str, line: int | None = None) -> list[float]:
-    """A flat list of numbers."""
-    line = getattr(v, "line", None) or line
-    if not isinstance(v, list):
-        raise FormatError(path, f"expected a list of numbers, got {v!r}", field=field, line=line)
-    return [number(x, path, field, line) for x in v]
-
-
-def fmt(x: float) -> str:
-    """The shortest text that reads back to the same double."""
-    return repr(float(x))
+#: The value parsers, now in ``_fields`` (one place for every format's numbers); the old
+#: names are kept for one release (issue #22) for the modules and users that import them.
+number = value_number
+integer = value_integer
+numbers = value_numbers
+fmt = shortest
 
 
 def require(m: Mapping[str, Any], key: str, path: Path, what: str = "") -> Any:
@@ -527,7 +501,7 @@ def trimmed(m: Model | None) -> Model | None:
 
 #: Models whose field of view a polynomial in r (Brown) does not follow: their fits go
 #: to a fisheye target where the format has one.
-WIDE = ("kannala_brandt", "fov", "double_sphere", "eucm", "unified")
+WIDE = names_where("wide")  # the family table's ``Family.wide``
 
 
 def exact_or_none(
@@ -891,6 +865,30 @@ def cameras_from_storage(
 
 
 def _read_yaml(text: str, path: Path, size: tuple[int, int] | None = None) -> dict[str, Camera]:
+    items = _opencv_plain.entries(_YAML_HEADER.sub("", text, count=1))
+    if items is not None:
+        # A file of indexed cameras only, in arrays (formats/_opencv_plain.py); any other
+        # is read from its tree.
+        def make(own: list[_opencv_plain.Entry], key: str, n: str) -> Camera:
+            root = _opencv_plain.tree(own, Map, Seq, _str)
+            d = "D" + n
+            return _camera(
+                root,
+                path,
+                "opencv-yaml",
+                "indexed",
+                key,
+                d,
+                "image_width",
+                "image_height",
+                n,
+                key,
+                size,
+            )
+
+        cams = _opencv_plain.indexed_cameras(items, make)
+        if cams is not None:
+            return cams
     return cameras_from_storage(load_yaml(text, path), path, "opencv-yaml", size)
 
 

@@ -72,6 +72,9 @@ from .._model import Model
 from ..brown import Brown
 from ..camera import Camera
 from ._base import Format, FormatError, NotRepresentable
+from ._fields import shortest as fmt
+from ._fields import value_integer as integer
+from ._fields import value_number as number
 from .opencv import (
     WIDE,
     Map,
@@ -80,8 +83,6 @@ from .opencv import (
     canonical_fisheye,
     exact_or_none,
     fitted,
-    fmt,
-    integer,
     kannala_brandt,
     line_of,
     load_yaml,
@@ -89,7 +90,6 @@ from .opencv import (
     matrix,
     no_skew,
     normalized,
-    number,
     opencv_vector,
     pinhole_k,
     size_from_principal_point,

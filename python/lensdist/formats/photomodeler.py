@@ -67,8 +67,10 @@ from typing import Any
 from ..brown import Brown
 from ..camera import Camera
 from ._base import Format, FormatError, NotRepresentable
+from ._fields import shortest as fmt
+from ._fields import text_number as number
 from ._represent import exactly, fit_camera
-from .metashape import brown_of, fmt, number
+from .metashape import brown_of
 
 CONVENTION = "photomodeler"
 

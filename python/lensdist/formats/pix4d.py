@@ -56,9 +56,10 @@ from typing import Any
 
 from ..brown import Brown
 from ..camera import Camera
-from ._base import Format, FormatError, NotRepresentable
+from ._base import Format, FormatError, NotRepresentable, Project, distinct_cameras
+from ._fields import shortest, text_number, text_numbers, text_positive_integer
 from ._represent import exactly, fit_camera
-from .metashape import brown_of, fmt, integer, number
+from .metashape import brown_of
 
 CONVENTION = "pix4d"
 LAYOUT = {"k": 3, "p": 2}
@@ -78,7 +79,7 @@ def camera_from_cam_values(
     an image of ``size`` pixels. The values are kept in ``source["raw"]`` unless given."""
     w, h = size
     if source is None:
-        source = {"raw": {k: fmt(v[k]) for k in (*CAM_KEYS, "W", "H")}}
+        source = {"raw": {k: shortest(v[k]) for k in (*CAM_KEYS, "W", "H")}}
     return Camera(
         size=(w, h),
         fx=v["F"] * w / v["W"],
@@ -162,9 +163,9 @@ def _read_cam(text: str, path: Path) -> dict[str, Camera]:
                 field="sensor width",
                 line=start,
             )
-        vals = {k: number(t, path, k, ln) for k, (t, ln) in fields.items()}
-        vals["W"] = number(sensor[0], path, "sensor width", sensor[2])
-        vals["H"] = number(sensor[1], path, "sensor height", sensor[2])
+        vals = {k: text_number(t, path, k, ln) for k, (t, ln) in fields.items()}
+        vals["W"] = text_number(sensor[0], path, "sensor width", sensor[2])
+        vals["H"] = text_number(sensor[1], path, "sensor height", sensor[2])
         for k in ("F", "W", "H"):
             if vals[k] <= 0:
                 raise FormatError(path, "must be positive", field=k)
@@ -192,15 +193,6 @@ def _project_name(path: Path, suffix: str) -> str:
 HEADER_LINES = 7
 
 
-def _floats(line: str, n: int, path: Path, field: str, ln: int) -> list[float]:
-    parts = line.split()
-    if len(parts) != n:
-        raise FormatError(
-            path, f"expected {n} numbers, got {len(parts)}: {line.strip()!r}", field=field, line=ln
-        )
-    return [number(p, path, field, ln) for p in parts]
-
-
 def _txt_images(text: str, path: Path) -> list[tuple[str, Camera]]:
     lines = text.splitlines()
     if len(lines) < HEADER_LINES or not lines[0].strip().startswith("fileName"):
@@ -222,10 +214,10 @@ def _txt_images(text: str, path: Path) -> list[tuple[str, Camera]]:
                 line=i0,
             )
         name = parts[0]
-        w = integer(parts[1], path, "imageWidth", i0)
-        h = integer(parts[2], path, "imageHeight", i0)
+        w = text_positive_integer(parts[1], path, "imageWidth", i0)
+        h = text_positive_integer(parts[2], path, "imageHeight", i0)
         K = [
-            _floats(rows[1 + r][1], 3, path, f"{name}: K row {r + 1}", rows[1 + r][0])
+            text_numbers(rows[1 + r][1], 3, path, f"{name}: K row {r + 1}", rows[1 + r][0])
             for r in range(3)
         ]
         if K[1][0] != 0 or K[2] != [0.0, 0.0, 1.0]:
@@ -235,8 +227,8 @@ def _txt_images(text: str, path: Path) -> list[tuple[str, Camera]]:
                 field=f"{name}: K",
                 line=rows[1][0],
             )
-        radial = _floats(rows[4][1], 3, path, f"{name}: radial distortion", rows[4][0])
-        tangential = _floats(rows[5][1], 2, path, f"{name}: tangential distortion", rows[5][0])
+        radial = text_numbers(rows[4][1], 3, path, f"{name}: radial distortion", rows[4][0])
+        tangential = text_numbers(rows[5][1], 2, path, f"{name}: tangential distortion", rows[5][0])
         if K[0][0] == 0 or K[1][1] == 0:
             raise FormatError(path, "a zero focal length", field=f"{name}: K", line=rows[1][0])
         cam = Camera(
@@ -272,6 +264,15 @@ def pix4d_image_cameras(path: str | Path) -> dict[str, Camera]:
 
     p = Path(path)
     return dict(_txt_images(_text(p), p))
+
+
+def project_of(path: Path) -> Project:
+    """The registry's project hook (``Format.image_cameras``): every image of a
+    ``calibrated_camera_parameters.txt`` → its camera (:func:`pix4d_image_cameras`)."""
+    images = pix4d_image_cameras(path)
+    return Project(
+        tool="pix4d", path=path, images=images, cameras=distinct_cameras(images), files=(path,)
+    )
 
 
 # --- writing ----------------------------------------------------------------------------
@@ -335,7 +336,7 @@ def _write_cam(cameras: Mapping[str, Camera]) -> str:
                     return str(raw[key])
             except ValueError:
                 pass
-            return fmt(v[key])
+            return shortest(v[key])
 
         w, h = camera.size
         out += [
@@ -371,7 +372,7 @@ def represent(camera: Camera) -> Camera:
     if ex is None:  # no skew term: a skewed camera is fitted with K's skew 0
         ex = fit_camera(camera, "brown", "distortion", "normalized", LAYOUT, new_skew=0.0)
     values = _cam_values(replace(ex, source=None))
-    source = {**(ex.source or {}), "raw": {k: fmt(values[k]) for k in (*CAM_KEYS, "W", "H")}}
+    source = {**(ex.source or {}), "raw": {k: shortest(values[k]) for k in (*CAM_KEYS, "W", "H")}}
     return camera_from_cam_values(values, ex.size, ex.name, source)
 
 
@@ -403,6 +404,7 @@ FORMATS: tuple[Format, ...] = (
         detect=_detect_txt,
         read=_read_txt,
         multi=True,
+        image_cameras=project_of,
         summary="per image K (pixels, corner origin), radial R1..R3, tangential T1 T2",
     ),
 )

@@ -32,7 +32,10 @@ distortion (a pinhole camera is written so).
 **Kept**: R and P (the rectification and the projection of the rectified image) are
 not part of the lens; they are kept in ``source`` and written back unchanged while the
 camera still equals the one read. A new camera is written with R = I and P = [K | 0], the
-monocular case of ``CameraInfo.msg``.
+monocular case of ``CameraInfo.msg``. So ``lensdist convert`` lists an R other than I or
+a P other than [K | 0] as dropped — by any other format, and by ROS itself for a camera
+that is no longer the one read (``camera_calibration`` writes the rectified camera,
+``getOptimalNewCameraMatrix``'s, in P even for a single camera).
 
 **Written** as ``camera_calibration_parsers`` writes it (same keys, same order), numbers
 in the shortest repr that reads back to the same double; the camera's name is the
@@ -58,6 +61,9 @@ from .._model import Model
 from ..brown import Brown
 from ..camera import Camera
 from ._base import Format, FormatError, NotRepresentable
+from ._fields import shortest as fmt
+from ._fields import value_integer as integer
+from ._fields import value_numbers as numbers
 from .opencv import (
     WIDE,
     Map,
@@ -65,14 +71,11 @@ from .opencv import (
     canonical_fisheye,
     exact_or_none,
     fitted,
-    fmt,
-    integer,
     kannala_brandt,
     line_of,
     load_yaml,
     mark,
     normalized,
-    numbers,
     one_camera,
     opencv_vector,
     pinhole_k,
@@ -114,6 +117,24 @@ def _raw(root: Map, key: str) -> list[str] | None:
     if isinstance(node, Map) and isinstance(node.get("data"), list):
         return [str(x).strip() for x in node["data"]]
     return None
+
+
+def _extras(root: Map, k: tuple[float, ...]) -> dict[str, list[str]]:
+    """The rectification and projection matrices, where they say more than the camera: a
+    rotation other than the identity, a P other than [K | 0] (camera_calibration writes the
+    rectified camera there, getOptimalNewCameraMatrix's, for a single camera too). Other
+    formats have no place for them: ``lensdist convert`` lists them as dropped."""
+    fx, skew, cx, fy, cy = k
+    implied = {
+        "rectification_matrix": [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0],
+        "projection_matrix": [fx, skew, cx, 0.0, 0.0, fy, cy, 0.0, 0.0, 0.0, 1.0, 0.0],
+    }
+    out = {}
+    for key, same in implied.items():
+        raw = _raw(root, key)
+        if raw is not None and [float(v) for v in raw] != same:
+            out[key] = raw
+    return out
 
 
 def _read(text: str, path: Path) -> dict[str, Camera]:
@@ -173,6 +194,9 @@ def _read(text: str, path: Path) -> dict[str, Camera]:
         "R": _raw(root, "rectification_matrix"),
         "P": _raw(root, "projection_matrix"),
     }
+    extras = _extras(root, (fx, skew, cx, fy, cy))
+    if extras:
+        source["extras"] = extras
     if note:
         source["note"] = note
     try:
@@ -259,6 +283,12 @@ def _write(cameras: Mapping[str, Camera]) -> str:
 
 
 def _represent(camera: Camera) -> Camera:
+    src = camera.source or {}
+    if src.get("format") == "ros" and src.get("as_read") == camera:
+        # A ROS file's own camera, unchanged: it is written back as read, its R and P
+        # with it (so a conversion to ROS drops nothing of a ROS file).
+        return camera
+
     def canon(c: Camera) -> Camera:
         m = c.model
         if m is not None and m.registry_name == "brown":

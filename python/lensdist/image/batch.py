@@ -2,8 +2,9 @@
 
 Each image is one task — read, resample through its camera (``ld.undistort_image`` /
 ``ld.distort_image``), write atomically into the output folder under its own name — done
-by :func:`process_image`, a top-level function so that a Dask cluster can run it as well
-as a thread pool (``client=``; ``lensdist.image.cluster``). A task never raises: a bad
+by :func:`~lensdist.image._task.process_image`, a top-level function of its own module so
+that a Dask cluster can run it as well as a thread pool (``client=``;
+``lensdist.image.cluster``, which imports the task module, not this one). A task never raises: a bad
 image is a failed outcome with a one-line reason, and the batch goes on. An existing
 output is skipped unless ``overwrite``: outputs appear whole or not at all, so a batch
 that was interrupted, rerun, resumes where it stopped.
@@ -11,9 +12,12 @@ that was interrupted, rerun, resumes where it stopped.
 The cameras come from an ``ld.Camera``, a camera file, or a project that maps images to
 cameras (Metashape's ``cameras.xml``, a COLMAP model folder or its ``cameras.txt`` with
 ``images.txt`` beside it, Pix4D's ``calibrated_camera_parameters.txt``). What differs per
-tool stays in its formats module: COLMAP names images by their path under the image
-folder (``left/0001.png``), so with a COLMAP project a folder stands for the model's
-images under it and each output keeps that name (``formats.colmap.colmap_image_files``).
+tool stays in its formats module, behind the registry's two project hooks
+(``lensdist.formats._base``): ``Format.image_cameras`` reads which camera each image has
+(and, where image names are paths under an image folder, as COLMAP's ``left/0001.png``,
+which file each name is: a folder then stands for the project's images under it and
+each output keeps that name), and ``Format.write_project`` the tool's project files for
+the outputs (COLMAP's image list with its 2-D points moved). This module names no format.
 The camera of the output images is written beside them once an image is (docs/images.md,
 "Image files and batches").
 """
@@ -21,7 +25,6 @@ The camera of the output images is written beside them once an image is (docs/im
 from __future__ import annotations
 
 import contextlib
-import functools
 import math
 import os
 import re
@@ -34,22 +37,15 @@ from dataclasses import dataclass, field
 from pathlib import Path, PurePath
 from typing import Any
 
-import numpy as np
-
 from .._atomic import atomic_write, refuse_same_file
 from ..camera import Camera
-from ..formats import FormatError, get
-from ..formats._io import dumps, read_all, read_all_as
-from .files import (
-    IMAGE_EXTENSIONS,
-    ImageFileError,
-    check_pixels,
-    image_format,
-    image_size,
-    read_image,
-    write_image,
-)
-from .remap import BORDERS, INTERPOLATIONS, distort_image, resolve_new_camera, undistort_image
+from ..formats import Format, FormatError, get, table
+from ..formats._base import Project, WriteProject, distinct_cameras
+from ..formats._io import dumps, read, read_all_as
+from ._task import ImageOutcome, ImageTask, one_line, process_image
+from .cluster import run_on_client
+from .files import IMAGE_EXTENSIONS, ImageFileError
+from .remap import BORDERS, INTERPOLATIONS, resolve_new_camera
 
 #: Images in flight at once by default, at most: each holds its input and its output
 #: (a 24 MP RGB JPEG peaks at 170 MB: docs/images.md, "Memory"), and past four the
@@ -57,115 +53,9 @@ from .remap import BORDERS, INTERPOLATIONS, distort_image, resolve_new_camera, u
 #: already keep the cores busy.
 MAX_DEFAULT_JOBS = 4
 FITS = ("same", "crop", "full")
-#: The output camera's format where the input's cannot be written (or there is none).
+#: The output camera's format where the input's cannot be written (or there is none): a
+#: choice of the batch, not a format's project knowledge (OpenCV's YAML, the most read).
 DEFAULT_CAMERA_FORMAT = "opencv-yaml"
-#: COLMAP's pixel origin is the corner of the first pixel, lensdist's (OpenCV's) its centre.
-COLMAP_ORIGIN = 0.5
-#: A COLMAP model's files besides cameras and images, copied unchanged into the output
-#: model: points3D, and the rigs and frames newer COLMAPs write.
-COLMAP_EXTRAS = ("points3D", "rigs", "frames")
-
-
-# --- one image ------------------------------------------------------------------------
-
-
-@dataclass(frozen=True)
-class ImageTask:
-    """One image of a batch: everything :func:`process_image` needs, picklable."""
-
-    source: str
-    output: str
-    camera: Camera
-    new_camera: Camera
-    undistort: bool
-    interpolation: str = "bilinear"
-    border: str = "constant"
-    fill: float = 0.0
-    threads: int | None = None
-    overwrite: bool = False
-
-
-@dataclass(frozen=True)
-class ImageOutcome:
-    """What became of one :class:`ImageTask`: "written", "skipped" (its output exists)
-    or "failed" with a one-line ``error`` naming the file."""
-
-    source: str
-    output: str
-    status: str
-    error: str = ""
-    seconds: float = 0.0
-
-
-def one_line(e: BaseException, path: str) -> str:
-    """An exception as one line that names ``path``."""
-    text = " ".join(str(e).split()) or type(e).__name__
-    if isinstance(e, OSError) and e.strerror and not isinstance(e, ImageFileError):
-        text = e.strerror
-    if path not in text:
-        text = f"{path}: {text}"
-    return text
-
-
-def _check_size(task: ImageTask, size: tuple[int, int], meta: Any = None) -> None:
-    """Refuses an image whose (width, height) ``size`` is not the camera's; ``meta`` (its
-    EXIF orientation) only words the hint for a frame turned by 90°."""
-    expected = task.camera.size if task.undistort else task.new_camera.size
-    w, h = size
-    if (w, h) == expected:
-        return
-    what = "camera" if task.undistort else "camera of the undistorted images (new_camera)"
-    hint = ""
-    if (h, w) == expected:
-        o = None if meta is None else meta.orientation
-        hint = (
-            " — the frame turned by 90°: lensdist works on the stored pixels and does not "
-            f"apply EXIF orientation{f' ({o})' if o else ''}"
-        )
-    raise ImageFileError(
-        task.source,
-        f"the image is {w} × {h} pixels but the {what} is {expected[0]} × {expected[1]}{hint}",
-    )
-
-
-def process_image(task: ImageTask) -> ImageOutcome:
-    """Runs one task; never raises an ``Exception`` (a failure is an outcome)."""
-    start = time.perf_counter()
-    try:
-        if not task.overwrite and os.path.lexists(task.output):
-            return ImageOutcome(task.source, task.output, "skipped")
-        image_format(task.output)  # an unwritable ending fails before any work
-        # The header's size first: a 144 MP file given to a 12 MP camera is refused
-        # before it is decoded (a turned frame is decoded for its EXIF orientation hint).
-        w, h = image_size(task.source)
-        check_pixels(task.source, w, h)  # the limit's message first, as read_image gives it
-        if (h, w) != (task.camera.size if task.undistort else task.new_camera.size):
-            _check_size(task, (w, h))
-        image, meta = read_image(task.source)
-        # A project's image names may hold folders (COLMAP: left/0001.png): so do outputs.
-        os.makedirs(os.path.dirname(task.output) or ".", exist_ok=True)
-        _check_size(task, (np.shape(image)[1], np.shape(image)[0]), meta)
-        kw: dict[str, Any] = dict(
-            interpolation=task.interpolation,
-            border=task.border,
-            fill=task.fill,
-            threads=task.threads,
-        )
-        if task.undistort:
-            out = undistort_image(image, task.camera, task.new_camera, **kw)
-        else:
-            out = distort_image(image, task.camera, task.new_camera, **kw)
-        del image  # not held while the encoder copies the output (docs/images.md, memory)
-        write_image(task.output, out, meta)
-    except Exception as e:
-        return ImageOutcome(
-            task.source,
-            task.output,
-            "failed",
-            one_line(e, task.source),
-            time.perf_counter() - start,
-        )
-    return ImageOutcome(task.source, task.output, "written", "", time.perf_counter() - start)
 
 
 # --- the result -----------------------------------------------------------------------
@@ -214,19 +104,26 @@ class _Source:
     """Where the images' cameras come from: one camera for all, or a project's mapping
     from image names to cameras."""
 
-    kind: str  # "camera", "colmap", "metashape", "pix4d", "per-image"
+    #: "camera", "per-image", or the tool of a project (``Project.tool``, its formats module).
+    kind: str
     camera: Camera | None = None
     by_image: dict[str, Camera] = field(default_factory=dict)
     path: Path | None = None
     format: str | None = None
-    colmap_dir: Path | None = None
     #: A per-image source (``ld.LensfunPhotos``): ``image_camera(path)`` gives each
     #: image's camera or raises ``ImageFileError``; its ``notes`` go into the result.
     per_image: Any = None
-    #: For a project whose image names are paths relative to an image folder (COLMAP's,
-    #: subfolders included), its formats module's hook: folder → {name: file}. A folder
-    #: given with such a project stands for those files, and each output keeps its name.
-    files: Callable[[Path], dict[str, Path]] | None = None
+    #: A project read by its format's ``image_cameras`` hook, and that format's
+    #: ``write_project`` hook (None: the outputs get their camera file alone).
+    project: Project | None = None
+    write_project: WriteProject | None = None
+
+    @property
+    def files(self) -> Callable[[Path], dict[str, Path]] | None:
+        """Where the project's image names are paths under an image folder (COLMAP's,
+        subfolders included): image folder → {name: file}. A folder given with such a
+        project stands for those files, and each output keeps its name."""
+        return self.project.image_files if self.project is not None else None
 
     def lookup(self, image: str) -> Camera:
         if self.camera is not None:
@@ -288,11 +185,37 @@ def _match(src: _Source, image: str) -> tuple[str, bool]:
     raise ImageFileError(image, f"matches several images of {where} {names[:4]}: ambiguous")
 
 
-def _source(camera_or_project: Any) -> _Source:
-    from ..formats.colmap import colmap_cameras_file, colmap_image_cameras, colmap_image_files
-    from ..formats.metashape import metashape_image_cameras
-    from ..formats.pix4d import pix4d_image_cameras
+def _project_source(p: Path, f: Format, project: Project) -> _Source:
+    return _Source(
+        project.tool,
+        by_image=project.images,
+        path=p,
+        format=project.format or f.name,
+        project=project,
+        write_project=f.write_project,
+    )
 
+
+def _folder_source(p: Path) -> _Source:
+    """A project folder (COLMAP's model folder), read by the first format whose hook takes
+    folders and finds its project there; none finding one, the first one's reason."""
+    errors: list[FormatError] = []
+    for f in table().values():
+        if f.image_cameras is None or not f.folders:
+            continue
+        try:
+            project = f.image_cameras(p)
+        except FormatError as e:
+            errors.append(e)
+            continue
+        if project is not None:
+            return _project_source(p, f, project)
+    if errors:
+        raise errors[0]
+    raise FormatError(p, "a folder, and no format reads a project from one")
+
+
+def _source(camera_or_project: Any) -> _Source:
     if isinstance(camera_or_project, Camera):
         fmt = (camera_or_project.source or {}).get("format")
         return _Source("camera", camera=camera_or_project, format=fmt)
@@ -306,19 +229,8 @@ def _source(camera_or_project: Any) -> _Source:
     spec = os.fspath(camera_or_project)
     p = Path(spec)
     if p.is_dir():
-        # A COLMAP model folder; its cameras file may be text or binary.
-        fmt = colmap_cameras_file(p)[1]
-        return _Source(
-            "colmap",
-            by_image=colmap_image_cameras(p),
-            path=p,
-            format=fmt,
-            colmap_dir=p,
-            files=functools.partial(colmap_image_files, p),
-        )
+        return _folder_source(p)
     if "#" in spec and not p.exists():
-        from ..formats._io import read
-
         cam = read(spec)
         return _Source(
             "camera",
@@ -327,21 +239,9 @@ def _source(camera_or_project: Any) -> _Source:
             format=(cam.source or {}).get("format"),
         )
     f, cams = read_all_as(p)
-    if f.name == "metashape-project":
-        return _Source("metashape", by_image=metashape_image_cameras(p), path=p, format=f.name)
-    if f.name == "pix4d-txt":
-        return _Source("pix4d", by_image=pix4d_image_cameras(p), path=p, format=f.name)
-    if f.name in ("colmap", "colmap-bin") and any(
-        (p.parent / n).is_file() for n in ("images.txt", "images.bin")
-    ):
-        return _Source(
-            "colmap",
-            by_image=colmap_image_cameras(p.parent),
-            path=p,
-            format=f.name,
-            colmap_dir=p.parent,
-            files=functools.partial(colmap_image_files, p.parent),
-        )
+    project = f.image_cameras(p) if f.image_cameras is not None else None
+    if project is not None:
+        return _project_source(p, f, project)
     if len(cams) > 1:
         raise FormatError(
             p,
@@ -352,18 +252,12 @@ def _source(camera_or_project: Any) -> _Source:
 
 
 def _project_cameras(src: _Source) -> dict[str, Camera]:
-    """Every distinct camera of the source by name (COLMAP: by camera id)."""
+    """Every distinct camera of the source by name (a project's own: COLMAP's by id)."""
     if src.camera is not None:
         return {src.camera.name or "camera": src.camera}
-    if src.kind == "colmap":
-        assert src.colmap_dir is not None
-        from ..formats.colmap import colmap_cameras_file
-
-        return read_all(*colmap_cameras_file(src.colmap_dir))
-    out: dict[str, Camera] = {}
-    for cam in src.by_image.values():
-        out.setdefault(cam.name or "camera", cam)
-    return out
+    if src.project is not None:
+        return src.project.cameras
+    return distinct_cameras(src.by_image)
 
 
 def _fitted(camera: Camera, spec: Any, interpolation: str) -> Camera:
@@ -394,13 +288,9 @@ def image_paths(paths: str | os.PathLike[str] | Iterable[str | os.PathLike[str]]
     return out
 
 
-def _camera_files(
-    src: _Source,
-    out_cams: dict[str, Camera],
-    camera_format: str | None,
-    out_dir: str,
-) -> list[tuple[str, bytes]]:
-    """(path, content) of the camera files of the outputs."""
+def _camera_format(src: _Source, camera_format: str | None) -> Format:
+    """The format of the outputs' camera files: ``camera_format``, else the input's where
+    it is writable, else :data:`DEFAULT_CAMERA_FORMAT`."""
     fmt_name = camera_format
     if fmt_name is None:
         fmt_name = src.format if src.format and get(src.format).writable else None
@@ -408,6 +298,11 @@ def _camera_files(
     f = get(fmt_name)
     if not f.writable:
         raise ValueError(f"camera_format: format {f.name!r} is read-only")
+    return f
+
+
+def _camera_files(f: Format, out_cams: dict[str, Camera], out_dir: str) -> list[tuple[str, bytes]]:
+    """(path, content) of the camera files of the outputs, in format ``f``."""
 
     def encode(text: str) -> bytes:
         return text.encode("latin-1" if f.binary else "utf-8")
@@ -433,73 +328,6 @@ def _camera_files(
         used.add(stem.lower())
         files.append((os.path.join(out_dir, stem + ext), encode(dumps({name: cam}, f.name))))
     return files
-
-
-def _moved_points(cam: Camera, new: Camera, xy: np.ndarray) -> tuple[np.ndarray, int]:
-    """COLMAP 2-D points ``xy`` (N×2, COLMAP's origin) of camera ``cam`` at their ideal
-    positions in ``new``; a point with none keeps its position and is counted."""
-    uv = cam.undistort_pixels(xy - COLMAP_ORIGIN, new)
-    moved = np.asarray(uv, dtype=float) + COLMAP_ORIGIN
-    ok = np.isfinite(moved).all(axis=1)
-    moved[~ok] = xy[~ok]
-    return moved, int((~ok).sum())
-
-
-def _colmap_images(
-    src: _Source, cams: dict[str, Camera], news: dict[str, Camera], undistort: bool
-) -> tuple[str, bytes, int]:
-    """The file name and content of COLMAP's image list for the outputs, in the input's
-    form (``images.txt`` or ``images.bin``): ids, names and poses as they were; with
-    ``undistort``, every 2-D point moved to its ideal position in the new camera (a point
-    with none keeps its position and is counted)."""
-    from ..formats.colmap import colmap_images_file, read_images_binary, write_images_binary
-
-    assert src.colmap_dir is not None
-    path = colmap_images_file(src.colmap_dir)
-    if path.suffix.lower() == ".bin":
-        if not undistort:
-            return path.name, path.read_bytes(), 0
-        images = read_images_binary(path)
-        bad = 0
-        for im in images:
-            if len(im.points):
-                xy = np.stack([im.points["x"], im.points["y"]], axis=1)
-                moved, n = _moved_points(cams[str(im.camera_id)], news[str(im.camera_id)], xy)
-                bad += n
-                im.points["x"], im.points["y"] = moved[:, 0], moved[:, 1]
-        return path.name, write_images_binary(images), bad
-    text = path.read_text(encoding="utf-8-sig", errors="surrogateescape")
-    if not undistort:
-        return path.name, text.encode("utf-8", "surrogateescape"), 0
-    lines = text.splitlines()
-    out: list[str] = []
-    bad = 0
-    i = 0
-    while i < len(lines):
-        line = lines[i]
-        out.append(line)
-        i += 1
-        s = line.strip()
-        if not s or s.startswith("#"):
-            continue
-        cid = s.split(maxsplit=9)[8]
-        if i >= len(lines):
-            break
-        fields = lines[i].split()
-        i += 1
-        if not fields:
-            out.append(lines[i - 1])
-            continue
-        if len(fields) % 3:
-            raise FormatError(path, "expected POINTS2D as X Y POINT3D_ID triples", line=i)
-        xy = np.array([[float(fields[j]), float(fields[j + 1])] for j in range(0, len(fields), 3)])
-        moved, n = _moved_points(cams[cid], news[cid], xy)
-        bad += n
-        for k in range(len(moved)):
-            fields[3 * k] = repr(float(moved[k, 0]))
-            fields[3 * k + 1] = repr(float(moved[k, 1]))
-        out.append(" ".join(fields))
-    return path.name, ("\n".join(out) + "\n").encode("utf-8", "surrogateescape"), bad
 
 
 def _check_fill(fill: Any) -> None:
@@ -533,13 +361,13 @@ def _inside(output: str, out_dir: str) -> None:
 
 
 def _source_files(src: _Source) -> list[str]:
-    """The files the cameras were read from: the camera or project file, a COLMAP
-    model folder's files."""
+    """The files the cameras were read from: the camera or project file, and every file
+    its project was read from (a COLMAP model folder's)."""
     found: list[str] = []
     if src.path is not None and src.path.is_file():
         found.append(os.fspath(src.path))
-    if src.colmap_dir is not None and src.colmap_dir.is_dir():
-        found += [e.path for e in os.scandir(src.colmap_dir) if e.is_file()]
+    if src.project is not None:
+        found += [os.fspath(f) for f in src.project.files]
     return found
 
 
@@ -573,8 +401,6 @@ def _inputs(
     index), and notes. A folder given with a project whose names are paths (COLMAP)
     stands for the project's images under it, subfolders included, each output under its
     name; otherwise for its own image files."""
-    from ..formats.colmap import colmap_images_file
-
     items = [paths] if isinstance(paths, str | os.PathLike) else list(paths)
     files: list[str] = []
     rels: list[str] = []
@@ -589,7 +415,7 @@ def _inputs(
                 rels.append(src.output_name(f))
             continue
         listed = src.files(Path(p))
-        listing = colmap_images_file(src.colmap_dir) if src.colmap_dir else src.path
+        listing = src.project.listing if src.project and src.project.listing else src.path
         here = {n for n, f in listed.items() if f.is_file()}
         if listed and not here:
             raise ValueError(
@@ -803,24 +629,21 @@ def _batch(
     # image is (a batch where every image failed leaves no camera describing nothing).
     project = _project_cameras(src)
     out_cams = {n: new_for(c) if undistort else c for n, c in project.items()}
-    cam_files = _camera_files(src, out_cams, camera_format, out)
+    out_format = _camera_format(src, camera_format)
+    cam_files = _camera_files(out_format, out_cams, out)
     notes += list(getattr(src.per_image, "notes", ()))
-    images_name = ""
-    colmap_out = src.kind == "colmap" and (camera_format or src.format) in ("colmap", "colmap-bin")
-    if colmap_out:
-        images_name, data, bad = _colmap_images(
-            src, project, {n: new_for(c) for n, c in project.items()}, undistort
-        )
-        cam_files.append((os.path.join(out, images_name), data))
-        if bad:
-            notes.append(
-                f"{bad} 2-D point(s) of {images_name} have no ideal position: kept as they were"
-            )
-    cam_outputs = [p for p, _ in cam_files]
-    if colmap_out:
-        assert src.colmap_dir is not None
-        ext = os.path.splitext(images_name)[1]
-        cam_outputs += [os.path.join(out, stem + ext) for stem in COLMAP_EXTRAS]
+    # The project's own files for the outputs, where its format writes them and the
+    # outputs' cameras are in its tool's format (COLMAP: the image list, points3D).
+    extra = None
+    if src.project is not None and src.write_project is not None:
+        news_by_name = {n: new_for(c) for n, c in project.items()}
+        extra = src.write_project(src.project, out_format.name, news_by_name, undistort)
+    copies: list[tuple[Path, str]] = []
+    if extra is not None:
+        cam_files += [(os.path.join(out, name), data) for name, data in extra.files]
+        copies = [(source, os.path.join(out, name)) for source, name in extra.copies]
+        notes += list(extra.notes)
+    cam_outputs = [p for p, _ in cam_files] + [target for _, target in copies]
     for o in cam_outputs:
         _inside(o, out)
     # Neither over the camera or project read, nor over an image.
@@ -834,18 +657,12 @@ def _batch(
             return
         _write_camera_files(cam_files, overwrite)
         written_cams.extend(p for p, _ in cam_files)
-        if colmap_out:
-            # The model's other files, unchanged (ids and 3-D points are as they were), in
-            # the form of its image list: points3D, and the rigs and frames newer COLMAPs write.
-            assert src.colmap_dir is not None
-            ext = os.path.splitext(images_name)[1]
-            for stem in COLMAP_EXTRAS:
-                extra = src.colmap_dir / (stem + ext)
-                target = os.path.join(out, stem + ext)
-                if extra.exists() and (overwrite or not os.path.exists(target)):
-                    with atomic_write(target, "wb") as fb, open(extra, "rb") as fin:
-                        shutil.copyfileobj(fin, fb)
-                    written_cams.append(target)
+        # The project's other files, unchanged, where they exist (COLMAP's points3D).
+        for source, target in copies:
+            if source.exists() and (overwrite or not os.path.exists(target)):
+                with atomic_write(target, "wb") as fb, open(source, "rb") as fin:
+                    shutil.copyfileobj(fin, fb)
+                written_cams.append(target)
 
     outcomes: list[ImageOutcome | None] = [early.get(i) for i in range(len(tasks))]
     work = [(i, t) for i, t in enumerate(tasks) if t is not None]
@@ -864,8 +681,6 @@ def _batch(
 
         todo = [t for _, t in work]
         if client is not None:
-            from .cluster import run_on_client
-
             run_on_client(client, todo, done)
         else:
             _run_local(todo, n_jobs, done)

@@ -1,5 +1,5 @@
 """Image batches on a Dask cluster: one task per image (``client.map`` of
-:func:`~lensdist.image.batch.process_image`), results gathered as they complete.
+:func:`~lensdist.image._task.process_image`), results gathered as they complete.
 
 The only module that imports Dask, and only when a batch is given ``client=`` (or the
 command line ``--scheduler``). The workers read and write the images themselves, so the
@@ -13,7 +13,7 @@ from __future__ import annotations
 from collections.abc import Callable, Sequence
 from typing import Any
 
-from .batch import ImageOutcome, ImageTask, one_line, process_image
+from ._task import ImageOutcome, ImageTask, one_line, process_image
 
 INSTALL_HINT = "pip install 'lensdist[dask]'"
 

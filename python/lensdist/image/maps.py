@@ -29,6 +29,7 @@ from numpy.typing import NDArray
 
 from .._model import Affine
 from ..camera import Camera
+from ..zoo import describe
 
 Map = NDArray[np.float32]
 
@@ -113,7 +114,7 @@ def distort_map(
 
 def _target(camera: Camera, new_camera: Camera | None, what: str) -> Camera:
     if not isinstance(camera, Camera):
-        raise ValueError(f"{what}: expected an ld.Camera, got {camera!r}")
+        raise ValueError(f"{what}: expected an ld.Camera, got {describe(camera)}")
     if new_camera is None:
         return camera.pinhole()
     if not isinstance(new_camera, Camera):

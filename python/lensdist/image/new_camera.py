@@ -33,6 +33,7 @@ from numpy.typing import NDArray
 
 from ..camera import Camera
 from ..info import PointInfo
+from ..zoo import describe
 
 FITS = ("crop", "full", "same")
 _TAU = 2 * math.pi
@@ -67,7 +68,7 @@ CLIP_HALF_ANGLE_DEG = 80.0
 CROP_MARGIN_PX = 1e-3
 #: How far inside the frame's pixel-corner border (source pixels) a crop's sources stay so
 #: that every tap of the interpolation lies in the frame: the N-tap kernels read the pixels
-#: ⌊x⌋ − (N/2 − 1) … ⌊x⌋ + N/2 (``crates/lensdist-core/src/remap.rs``), all inside for
+#: ⌊x⌋ − (N/2 − 1) … ⌊x⌋ + N/2 (``crates/lensdist-core/src/remap/taps.rs``), all inside for
 #: x ∈ [N/2 − 1, W − N/2), i.e. [0, W − 1) for bilinear (N = 2), [1, W − 2) for bicubic
 #: (4), [2, W − 3) for Lanczos-3 (6); "nearest" rounds, so x > −0.5 reads pixel 0. With
 #: less, the edge pixels of a crop mix in the border (half fill at x = −0.5, bilinear).
@@ -169,7 +170,7 @@ def new_camera(
     depend on it. ``return_region=True`` also returns the :class:`ValidRegion`.
     """
     if not isinstance(camera, Camera):
-        raise ValueError(f"new_camera: expected an ld.Camera, got {camera!r}")
+        raise ValueError(f"new_camera: expected an ld.Camera, got {describe(camera)}")
     if fit not in FITS:
         raise ValueError(f"new_camera: fit must be one of {FITS}, got {fit!r}")
     zoom = 1.0 if scale is None else _positive(scale, "scale")

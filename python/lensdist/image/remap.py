@@ -1,6 +1,6 @@
 """Resampling an image through a map: ``ld.remap``, ``ld.undistort_image``, ``ld.distort_image``.
 
-The kernels are in the Rust core (``crates/lensdist-core/src/remap.rs``): positions are
+The kernels are in the Rust core (``crates/lensdist-core/src/remap/``): positions are
 used at the float32 precision of the map (OpenCV's fixed-point CV_16SC2 maps, which
 ``cv2.undistort`` uses, round them to 1/32 px; its float maps do not — measured in
 docs/images.md), the GIL is released, threads share the output rows, and the result

@@ -54,7 +54,7 @@ def compute(key: str) -> Any:
     thread throughout: every fit already runs so (``ld.fit``, ``ld.fit_inverse``,
     ``ld.calibrate``), and this holds the rest of the study to it too, so that the tables
     are the same bits whatever the thread count (docs/studies.md#cells-that-follow-the-platform)."""
-    from ..fit import one_blas_thread
+    from ..fitting.linear import one_blas_thread
 
     with one_blas_thread():
         return _compute(key)

@@ -15,9 +15,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..brown import Brown
+from ..fitting.inverse import fit_inverse, inverse_report, series_inverse
+from ..fitting.series import inverse_series, series_convergence_radius
 from ..frame import Frame
-from ..inverse_fit import fit_inverse, inverse_report, series_inverse
-from ..series import inverse_series, series_convergence_radius
 
 # ----------------------------------------------------------------------- the paper's data
 
@@ -375,7 +375,7 @@ def to_csv(rows: list[Row]) -> str:
 
 def plot(path: str) -> None:
     """Fig. 4 / 5 for the D700: the series (k1..k4, k1..k9) and the lsq fit (k1..k9)."""
-    from ..plots import plot_inverse_residuals
+    from .drap_plots import plot_inverse_residuals
 
     m = d700()
     plot_inverse_residuals(

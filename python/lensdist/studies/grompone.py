@@ -29,7 +29,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from ..fit import _exponents, fit
+from ..fitting.fitter import fit
+from ..model.family import exponents as _exponents
 from ..zoo import model
 
 #: Sec. 3.1: the image and its centre of distortion.

@@ -18,7 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..brown import Brown
-from ..fit import fit
+from ..fitting.fitter import fit
 from .mallon import grid
 
 #: Distortion levels (k1; k2 = k1 / 2): mild and strong barrel, pincushion.

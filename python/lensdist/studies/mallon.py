@@ -20,7 +20,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..brown import Brown
-from ..fit import fit
+from ..fitting.fitter import fit
 
 #: The grid: 21 × 21 points on [−0.5, 0.5]², 80 of them on the perimeter.
 GRID = 21
@@ -110,7 +110,7 @@ def to_markdown(rows: list[Row]) -> str:
 
 
 def plot(rows: list[Row], path: str) -> None:
-    from ..plots import _pyplot, save
+    from .._plotting import _pyplot, save
 
     plt = _pyplot()
     noises = sorted({r.noise_sigma for r in rows})

@@ -16,7 +16,7 @@
 //! coordinates: k_i and d_i in L^-2i, p1 p2 s1 s3 in L^-1, p3 in L^-2, p4 in L^-4,
 //! s2 s4 in L^-3, τ in radians.
 
-use super::common::{poly_add, poly_deriv, poly_mul, root_bound};
+use super::common::{common_impl, count_error, poly_add, poly_deriv, poly_mul, root_bound, specs};
 use crate::model::{
     newton_from_jacobian, residual_from_value, Direction, Example, LaneJac, Layout, Model, ModelError, NewtonLanes,
     ParamSpec,
@@ -60,11 +60,12 @@ impl Brown {
         }
         let expect = n_k + n_d + n_p + n_s + if tilt { 2 } else { 0 };
         if params.len() != expect {
-            return Err(ModelError(format!(
-                "brown: the layout k={n_k}, d={n_d}, p={n_p}, s={n_s}, tilt={} needs {expect} parameters, got {}",
-                if tilt { 2 } else { 0 },
-                params.len()
-            )));
+            let mut err = count_error("brown", expect, params.len());
+            err.0 += &format!(
+                " (the layout k={n_k}, d={n_d}, p={n_p}, s={n_s}, tilt={})",
+                if tilt { 2 } else { 0 }
+            );
+            return Err(err);
         }
         if let Some(i) = params.iter().position(|v| !v.is_finite()) {
             let name = Self::names(n_k, n_d, n_p, n_s, tilt)[i].clone();
@@ -145,6 +146,37 @@ impl Brown {
             tilt,
             params,
         )
+    }
+
+    /// The layout's groups, in `KEYS` order.
+    fn groups(&self) -> Layout {
+        Layout::from_pairs(&[
+            ("k", self.n_k),
+            ("d", self.n_d),
+            ("p", self.n_p),
+            ("s", self.n_s),
+            ("tilt", if self.tilt { 2 } else { 0 }),
+        ])
+    }
+
+    /// The unit of each parameter, in parameter order (see the module docs).
+    fn units(&self) -> Vec<String> {
+        let mut units: Vec<String> = (1..=self.n_k).map(|i| format!("L^-{}", 2 * i)).collect();
+        units.extend((1..=self.n_d).map(|i| format!("L^-{}", 2 * i)));
+        units.extend(
+            ["L^-1", "L^-1", "L^-2", "L^-4"][..self.n_p]
+                .iter()
+                .map(|s| s.to_string()),
+        );
+        units.extend(
+            ["L^-1", "L^-3", "L^-1", "L^-3"][..self.n_s]
+                .iter()
+                .map(|s| s.to_string()),
+        );
+        if self.tilt {
+            units.extend(["rad".to_string(), "rad".to_string()]);
+        }
+        units
     }
 
     fn split<'a, T>(&self, c: &'a [T]) -> [&'a [T]; 5] {
@@ -254,50 +286,13 @@ impl Model for Brown {
         Brown::from_layout_checked(direction, layout, params)
     }
 
+    common_impl!(
+        layout | m | m.groups(),
+        specs | m | specs(Self::names(m.n_k, m.n_d, m.n_p, m.n_s, m.tilt), m.units())
+    );
+
     fn examples() -> Vec<Example> {
         examples()
-    }
-
-    fn direction(&self) -> Direction {
-        self.direction
-    }
-
-    fn layout(&self) -> Layout {
-        Layout::from_pairs(&[
-            ("k", self.n_k),
-            ("d", self.n_d),
-            ("p", self.n_p),
-            ("s", self.n_s),
-            ("tilt", if self.tilt { 2 } else { 0 }),
-        ])
-    }
-
-    fn param_specs(&self) -> Vec<ParamSpec> {
-        let names = Self::names(self.n_k, self.n_d, self.n_p, self.n_s, self.tilt);
-        let mut units: Vec<String> = (1..=self.n_k).map(|i| format!("L^-{}", 2 * i)).collect();
-        units.extend((1..=self.n_d).map(|i| format!("L^-{}", 2 * i)));
-        units.extend(
-            ["L^-1", "L^-1", "L^-2", "L^-4"][..self.n_p]
-                .iter()
-                .map(|s| s.to_string()),
-        );
-        units.extend(
-            ["L^-1", "L^-3", "L^-1", "L^-3"][..self.n_s]
-                .iter()
-                .map(|s| s.to_string()),
-        );
-        if self.tilt {
-            units.extend(["rad".to_string(), "rad".to_string()]);
-        }
-        names
-            .into_iter()
-            .zip(units)
-            .map(|(n, u)| ParamSpec::new(n, u))
-            .collect()
-    }
-
-    fn params(&self) -> &[f64] {
-        &self.params
     }
 
     #[inline(always)]
@@ -558,13 +553,7 @@ impl Model for Brown {
 
 fn examples() -> Vec<Example> {
     let l = |k, d, p, s, t| Layout::from_pairs(&[("k", k), ("d", d), ("p", p), ("s", s), ("tilt", t)]);
-    let ex = |label, direction, layout, params: &[f64], radius| Example {
-        label,
-        direction,
-        layout,
-        params: params.to_vec(),
-        radius,
-    };
+    let ex = Example::with_layout;
     use Direction::{Correction, Distortion};
     // OpenCV's sample camera (samples/data/left_intrinsics.yml): its 640×480 frame corner
     // is at r ≈ 0.76 in normalized units.

@@ -1,8 +1,103 @@
-//! What several model files share: parameter checks, polynomial helpers and the scan
-//! limit of a radial profile.
+//! What several model files share: the `Model` methods every model writes alike
+//! ([`common_impl!`]), parameter checks with one wording for a wrong count
+//! ([`count_error`]), polynomial helpers and the scan limit of a radial profile.
 
-use crate::model::{Layout, ModelError, ParamSpec};
+use crate::model::{Direction, Example, Layout, Model, ModelError, ParamSpec};
 use crate::scalar::Real;
+
+/// The `Model` methods every model writes alike, for a struct with the fields
+/// `direction: Direction` and `params: Vec<f64>` (`direction` and `params` always):
+///
+/// * `common_impl!(fixed "k")`: a fixed set of parameters in the one layout group `"k"`,
+///   named and given units by the struct's consts `PARAM_NAMES` and `PARAM_UNITS`; also
+///   `from_layout`, `layout_for_count`, `layout` and `param_specs`.
+/// * `common_impl!(group "k", names, units)`: one group of any length, `names(n)` and
+///   `units(n)` the names and units of `n` parameters; also `layout_for_count`, `layout`
+///   and `param_specs` (the model checks its own `from_layout`: each needs its own
+///   minimum count and values).
+/// * `common_impl!(layout |m| expr, specs |m| expr)`: any other layout, `layout` and
+///   `param_specs` given as expressions of the model `m`.
+macro_rules! common_impl {
+    (fixed $key:literal) => {
+        fn from_layout(direction: Direction, layout: &Layout, params: Vec<f64>) -> Result<Self, ModelError> {
+            $crate::models::common::fixed_group(Self::NAME, layout, $key, Self::PARAM_NAMES.len())?;
+            $crate::models::common::check_params(
+                Self::NAME,
+                &$crate::models::common::owned(Self::PARAM_NAMES),
+                &params,
+            )?;
+            Ok(Self { direction, params })
+        }
+        fn layout_for_count(n: usize) -> Result<Layout, ModelError> {
+            $crate::models::common::fixed_count(Self::NAME, $key, Self::PARAM_NAMES.len(), n)
+        }
+        $crate::models::common::common_impl!(
+            layout | _m | Layout::from_pairs(&[($key, Self::PARAM_NAMES.len())]),
+            specs
+                | _m
+                | $crate::models::common::specs(
+                    $crate::models::common::owned(Self::PARAM_NAMES),
+                    $crate::models::common::owned(Self::PARAM_UNITS),
+                )
+        );
+    };
+    (group $key:literal, $names:expr, $units:expr) => {
+        fn layout_for_count(n: usize) -> Result<Layout, ModelError> {
+            Ok(Layout::from_pairs(&[($key, n)]))
+        }
+        $crate::models::common::common_impl!(
+            layout | m | Layout::from_pairs(&[($key, m.params.len())]),
+            specs | m | $crate::models::common::specs(($names)(m.params.len()), ($units)(m.params.len()))
+        );
+    };
+    (layout |$m:ident| $layout:expr, specs |$n:ident| $specs:expr) => {
+        fn direction(&self) -> Direction {
+            self.direction
+        }
+        fn params(&self) -> &[f64] {
+            &self.params
+        }
+        fn layout(&self) -> Layout {
+            let $m = self;
+            $layout
+        }
+        fn param_specs(&self) -> Vec<ParamSpec> {
+            let $n = self;
+            $specs
+        }
+    };
+}
+pub(crate) use common_impl;
+
+/// The one wording of a wrong parameter count: "eucm: expected 2 parameters, got 3".
+pub(crate) fn count_error(model: &str, expected: usize, got: impl std::fmt::Display) -> ModelError {
+    let s = if expected == 1 { "" } else { "s" };
+    ModelError(format!("{model}: expected {expected} parameter{s}, got {got}"))
+}
+
+/// Owned copies of a model's parameter names or units.
+pub(crate) fn owned(names: &[&str]) -> Vec<String> {
+    names.iter().map(|s| s.to_string()).collect()
+}
+
+/// The units `L^-0, L^-1, …` of `n` coefficients of the powers r⁰, r¹, … of a length.
+pub(crate) fn inverse_powers(n: usize) -> Vec<String> {
+    (0..n).map(|i| format!("L^-{i}")).collect()
+}
+
+/// basalt's TUM VI 512 and EuRoC calibrations of a model of the unified-camera family
+/// (EUCM, double sphere), as the shared suite runs them: the TUM VI fisheye (a ~195° lens)
+/// to r = 5 — ideal points are pinhole-normalized (θ < 90°) and r = 5 is θ = 79° — the
+/// EuRoC camera to just past its frame corner, `euroc_radius`, and the TUM VI parameters
+/// as a correction model to r = 1.
+pub(crate) fn basalt_examples<M: Model>(tumvi_512: [f64; 2], euroc: [f64; 2], euroc_radius: f64) -> Vec<Example> {
+    let ex = Example::new::<M>;
+    vec![
+        ex("tumvi-512", Direction::Distortion, &tumvi_512, 5.0),
+        ex("euroc", Direction::Distortion, &euroc, euroc_radius),
+        ex("tumvi-512-as-correction", Direction::Correction, &tumvi_512, 1.0),
+    ]
+}
 
 /// `c0 + c1 r + c2 r² + …` by Horner, in the parameters' scalar type.
 #[inline(always)]
@@ -34,12 +129,11 @@ pub(crate) fn numbered(prefix: &str, first: usize, n: usize) -> Vec<String> {
 /// Checks the parameter count and finiteness; errors name the model and the parameter.
 pub(crate) fn check_params(model: &str, names: &[String], params: &[f64]) -> Result<(), ModelError> {
     if params.len() != names.len() {
-        return Err(ModelError(format!(
-            "{model}: expected {} parameters ({}), got {}",
-            names.len(),
-            names.join(", "),
-            params.len()
-        )));
+        let mut err = count_error(model, names.len(), params.len());
+        if !names.is_empty() {
+            err.0 += &format!(" (the parameters are {})", names.join(", "));
+        }
+        return Err(err);
     }
     if let Some(i) = params.iter().position(|v| !v.is_finite()) {
         return Err(ModelError(format!(
@@ -145,10 +239,7 @@ pub(crate) fn nonlinear_reach(linear: f64, sizes: &[f64]) -> f64 {
 pub(crate) fn fixed_group(model: &str, layout: &Layout, key: &str, n: usize) -> Result<(), ModelError> {
     layout.check_keys(model, &[key])?;
     if layout.get(key) != n {
-        return Err(ModelError(format!(
-            "{model}: has exactly {n} parameters, got layout {key}={}",
-            layout.get(key)
-        )));
+        return Err(count_error(model, n, format!("layout {key}={}", layout.get(key))));
     }
     Ok(())
 }
@@ -156,7 +247,7 @@ pub(crate) fn fixed_group(model: &str, layout: &Layout, key: &str, n: usize) -> 
 /// The layout of a model with a fixed set of `n` parameters in group `key`, from a count.
 pub(crate) fn fixed_count(model: &str, key: &str, n: usize, got: usize) -> Result<Layout, ModelError> {
     if got != n {
-        return Err(ModelError(format!("{model}: has exactly {n} parameters, got {got}")));
+        return Err(count_error(model, n, got));
     }
     Ok(Layout::from_pairs(&[(key, n)]))
 }

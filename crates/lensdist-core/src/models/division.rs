@@ -7,7 +7,9 @@
 //! Parameters `d0..dn` (layout `d = n + 1`); d_i in L^-i. For the one-parameter form in
 //! r² with a closed-form inverse, see `fitzgibbon`.
 
-use super::common::{check_params, horner, numbered, radial_fold_bound, radius, scale, single_group, specs};
+use super::common::{
+    check_params, common_impl, horner, inverse_powers, numbered, radial_fold_bound, radius, scale, single_group,
+};
 use crate::model::{Direction, Example, Layout, Model, ModelError, ParamSpec};
 use crate::scalar::Real;
 
@@ -26,6 +28,7 @@ impl Model for Division {
     const SUMMARY: &'static str = "division: r' = r / (d0 + d1 r + d2 r² + …) (Grompone von Gioi et al. eq. 2)";
     const LAYOUT_KEYS: &'static [&'static str] = &["d"];
     const LANE_MAP: bool = true;
+    common_impl!(group "d", |n| numbered("d", 0, n), inverse_powers);
 
     fn from_layout(direction: Direction, layout: &Layout, params: Vec<f64>) -> Result<Self, ModelError> {
         let n = single_group(Self::NAME, layout, "d")?;
@@ -41,18 +44,8 @@ impl Model for Division {
         Ok(Division { direction, params })
     }
 
-    fn layout_for_count(n: usize) -> Result<Layout, ModelError> {
-        Ok(Layout::from_pairs(&[("d", n)]))
-    }
-
     fn examples() -> Vec<Example> {
-        let ex = |label, direction, params: &[f64], radius| Example {
-            label,
-            direction,
-            layout: Layout::from_pairs(&[("d", params.len())]),
-            params: params.to_vec(),
-            radius,
-        };
+        let ex = Example::new::<Self>;
         vec![
             ex("grompone-d2", Direction::Distortion, &TABLE_1_D2, 1.06),
             ex("grompone-d4", Direction::Distortion, &TABLE_1_D4, 1.06),
@@ -60,20 +53,6 @@ impl Model for Division {
             // Strong barrel as a division: r/(1 + 0.5 r²) folds at r = √2.
             ex("barrel-folds", Direction::Distortion, &[1.0, 0.0, 0.5], 1.6),
         ]
-    }
-
-    fn direction(&self) -> Direction {
-        self.direction
-    }
-    fn layout(&self) -> Layout {
-        Layout::from_pairs(&[("d", self.params.len())])
-    }
-    fn param_specs(&self) -> Vec<ParamSpec> {
-        let n = self.params.len();
-        specs(numbered("d", 0, n), (0..n).map(|i| format!("L^-{i}")).collect())
-    }
-    fn params(&self) -> &[f64] {
-        &self.params
     }
 
     #[inline(always)]

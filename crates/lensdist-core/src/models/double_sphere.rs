@@ -17,7 +17,7 @@
 //! α ≈ 0.6) and up to d1 = 1/|w2| otherwise: there the model ends. Ideal points are
 //! pinhole-normalized (θ < 90°), so folds are scanned for up to θ = 89.4° (r = 100).
 
-use super::common::{check_params, fixed_count, fixed_group, scale, specs, FISHEYE_MAX_RADIUS};
+use super::common::{basalt_examples, common_impl, scale, FISHEYE_MAX_RADIUS};
 use crate::model::{Direction, Example, Layout, Model, ModelError, ParamSpec};
 use crate::scalar::Real;
 
@@ -33,51 +33,22 @@ pub struct DoubleSphere {
 const TUMVI_512: [f64; 2] = [-0.17213086034353243, 0.5931177593944744];
 const EUROC: [f64; 2] = [-0.2409573942178872, 0.566996899163044];
 
+impl DoubleSphere {
+    const PARAM_NAMES: &'static [&'static str] = &["xi", "alpha"];
+    const PARAM_UNITS: &'static [&'static str] = &["1", "1"];
+}
+
 impl Model for DoubleSphere {
     const NAME: &'static str = "double_sphere";
     const SUMMARY: &'static str =
         "Double Sphere (Kalibr/basalt ds): p / (α d2 + (1 − α)(ξ d1 + 1)), d1 = √(r² + 1), d2 = √(r² + (ξ d1 + 1)²)";
     const LAYOUT_KEYS: &'static [&'static str] = &["k"];
     const LANE_MAP: bool = true;
-
-    fn from_layout(direction: Direction, layout: &Layout, params: Vec<f64>) -> Result<Self, ModelError> {
-        fixed_group(Self::NAME, layout, "k", 2)?;
-        check_params(Self::NAME, &["xi".into(), "alpha".into()], &params)?;
-        Ok(DoubleSphere { direction, params })
-    }
-
-    fn layout_for_count(n: usize) -> Result<Layout, ModelError> {
-        fixed_count(Self::NAME, "k", 2, n)
-    }
+    common_impl!(fixed "k");
 
     fn examples() -> Vec<Example> {
-        let ex = |label, direction, params: [f64; 2], radius| Example {
-            label,
-            direction,
-            layout: Layout::from_pairs(&[("k", 2)]),
-            params: params.to_vec(),
-            radius,
-        };
-        vec![
-            // A ~195° lens; ideal points stop short of θ = 90°: r = 5 is θ = 79°.
-            ex("tumvi-512", Direction::Distortion, TUMVI_512, 5.0),
-            // The 752×480 frame corner is at a distorted radius ≈ 1.3.
-            ex("euroc", Direction::Distortion, EUROC, 2.0),
-            ex("tumvi-512-as-correction", Direction::Correction, TUMVI_512, 1.0),
-        ]
-    }
-
-    fn direction(&self) -> Direction {
-        self.direction
-    }
-    fn layout(&self) -> Layout {
-        Layout::from_pairs(&[("k", 2)])
-    }
-    fn param_specs(&self) -> Vec<ParamSpec> {
-        specs(vec!["xi".into(), "alpha".into()], vec!["1".into(), "1".into()])
-    }
-    fn params(&self) -> &[f64] {
-        &self.params
+        // The 752×480 EuRoC frame corner is at a distorted radius ≈ 1.3.
+        basalt_examples::<Self>(TUMVI_512, EUROC, 2.0)
     }
 
     #[inline(always)]

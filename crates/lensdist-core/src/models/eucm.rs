@@ -16,7 +16,7 @@
 //! and never ends. Outside that range it folds at d = α/(α − 1), has a pole at
 //! d = (α − 1)/α, and for β < 0 ends where β r² + 1 = 0; all three are closed forms.
 
-use super::common::{check_params, fixed_count, fixed_group, scale, specs};
+use super::common::{basalt_examples, common_impl, scale};
 use crate::model::{Direction, Example, Layout, Model, ModelError, ParamSpec};
 use crate::scalar::Real;
 
@@ -33,6 +33,9 @@ const TUMVI_512: [f64; 2] = [0.6291060881178562, 1.0418067381860868];
 const EUROC: [f64; 2] = [0.5903365915227143, 1.127468196965374];
 
 impl Eucm {
+    const PARAM_NAMES: &'static [&'static str] = &["alpha", "beta"];
+    const PARAM_UNITS: &'static [&'static str] = &["L^0", "L^-2"];
+
     /// The radius r > 0 at which d = √(β r² + 1) takes the value `d`, if any.
     fn radius_at(&self, d: f64) -> Option<f64> {
         let beta = self.params[1];
@@ -47,45 +50,11 @@ impl Model for Eucm {
         "Enhanced Unified Camera Model (COLMAP EUCM, Kalibr/basalt eucm): p / (α √(β r² + 1) + 1 − α)";
     const LAYOUT_KEYS: &'static [&'static str] = &["k"];
     const LANE_MAP: bool = true;
-
-    fn from_layout(direction: Direction, layout: &Layout, params: Vec<f64>) -> Result<Self, ModelError> {
-        fixed_group(Self::NAME, layout, "k", 2)?;
-        check_params(Self::NAME, &["alpha".into(), "beta".into()], &params)?;
-        Ok(Eucm { direction, params })
-    }
-
-    fn layout_for_count(n: usize) -> Result<Layout, ModelError> {
-        fixed_count(Self::NAME, "k", 2, n)
-    }
+    common_impl!(fixed "k");
 
     fn examples() -> Vec<Example> {
-        let ex = |label, direction, params: [f64; 2], radius| Example {
-            label,
-            direction,
-            layout: Layout::from_pairs(&[("k", 2)]),
-            params: params.to_vec(),
-            radius,
-        };
-        vec![
-            // Ideal points are pinhole-normalized (θ < 90°); r = 5 is θ = 79°.
-            ex("tumvi-512", Direction::Distortion, TUMVI_512, 5.0),
-            // The 752×480 frame corner is at a distorted radius ≈ 0.97, ideal ≈ 1.2.
-            ex("euroc", Direction::Distortion, EUROC, 1.3),
-            ex("tumvi-512-as-correction", Direction::Correction, TUMVI_512, 1.0),
-        ]
-    }
-
-    fn direction(&self) -> Direction {
-        self.direction
-    }
-    fn layout(&self) -> Layout {
-        Layout::from_pairs(&[("k", 2)])
-    }
-    fn param_specs(&self) -> Vec<ParamSpec> {
-        specs(vec!["alpha".into(), "beta".into()], vec!["L^0".into(), "L^-2".into()])
-    }
-    fn params(&self) -> &[f64] {
-        &self.params
+        // The 752×480 EuRoC frame corner is at a distorted radius ≈ 0.97, ideal ≈ 1.2.
+        basalt_examples::<Self>(TUMVI_512, EUROC, 1.3)
     }
 
     #[inline(always)]

@@ -8,7 +8,7 @@
 //! λ in L^-2. The inverse is the root of λ r_u r_d² − r_d + r_u = 0 that tends to r_u as
 //! λ → 0, written without cancellation; it exists up to the fold r_d = 1/√λ (λ > 0).
 
-use super::common::{check_params, radial_fold_bound, scale, specs};
+use super::common::{common_impl, radial_fold_bound, scale};
 use crate::model::{Direction, Example, Layout, Model, ModelError, ParamSpec};
 use crate::scalar::Real;
 
@@ -18,60 +18,28 @@ pub struct Fitzgibbon {
     params: Vec<f64>,
 }
 
+impl Fitzgibbon {
+    const PARAM_NAMES: &'static [&'static str] = &["lambda"];
+    const PARAM_UNITS: &'static [&'static str] = &["L^-2"];
+}
+
 impl Model for Fitzgibbon {
     const NAME: &'static str = "fitzgibbon";
     const SUMMARY: &'static str = "Fitzgibbon's division model p_u = p_d / (1 + λ r_d²), closed-form inverse";
     const LAYOUT_KEYS: &'static [&'static str] = &["lambda"];
     const LANE_MAP: bool = true;
     const DEFAULT_DIRECTION: Direction = Direction::Correction;
-
-    fn from_layout(direction: Direction, layout: &Layout, params: Vec<f64>) -> Result<Self, ModelError> {
-        layout.check_keys(Self::NAME, Self::LAYOUT_KEYS)?;
-        if layout.get("lambda") != 1 {
-            return Err(ModelError(format!(
-                "fitzgibbon: has exactly one parameter λ, got layout lambda={}",
-                layout.get("lambda")
-            )));
-        }
-        check_params(Self::NAME, &["lambda".to_string()], &params)?;
-        Ok(Fitzgibbon { direction, params })
-    }
-
-    fn layout_for_count(n: usize) -> Result<Layout, ModelError> {
-        if n != 1 {
-            return Err(ModelError(format!("fitzgibbon: has exactly one parameter λ, got {n}")));
-        }
-        Ok(Layout::from_pairs(&[("lambda", 1)]))
-    }
+    common_impl!(fixed "lambda");
 
     fn examples() -> Vec<Example> {
-        let ex = |label, direction, lambda: f64, radius| Example {
-            label,
-            direction,
-            layout: Layout::from_pairs(&[("lambda", 1)]),
-            params: vec![lambda],
-            radius,
-        };
+        let ex = Example::new::<Self>;
         vec![
             // Barrel correction (λ < 0 pushes distorted points outwards).
-            ex("barrel", Direction::Correction, -0.2, 1.2),
+            ex("barrel", Direction::Correction, &[-0.2], 1.2),
             // λ > 0 folds at r = 1/√λ ≈ 0.707, inside the radius.
-            ex("folds", Direction::Correction, 2.0, 1.0),
-            ex("as-distortion", Direction::Distortion, 0.15, 1.0),
+            ex("folds", Direction::Correction, &[2.0], 1.0),
+            ex("as-distortion", Direction::Distortion, &[0.15], 1.0),
         ]
-    }
-
-    fn direction(&self) -> Direction {
-        self.direction
-    }
-    fn layout(&self) -> Layout {
-        Layout::from_pairs(&[("lambda", 1)])
-    }
-    fn param_specs(&self) -> Vec<ParamSpec> {
-        specs(vec!["lambda".into()], vec!["L^-2".into()])
-    }
-    fn params(&self) -> &[f64] {
-        &self.params
     }
 
     #[inline(always)]

@@ -11,7 +11,7 @@
 //! 1, ω, k2, k3 and maps the undistorted radius 501.4 px to 1050 px. Only f = k0 + FOV term
 //! + k2 r² + k3 r³ reproduces that (501.4 × 2.094 = 1050), so the terms add.
 
-use super::common::{check_params, horner, numbered, radius, scale, single_group, specs};
+use super::common::{check_params, common_impl, horner, numbered, radius, scale, single_group};
 use crate::model::{Direction, Example, Layout, Model, ModelError, ParamSpec};
 use crate::scalar::Real;
 
@@ -47,6 +47,7 @@ impl Model for Fov {
     const SUMMARY: &'static str =
         "field of view + extra terms: r' = r (k0 + tan(ω r)/(2 r tan(ω/2)) + k2 r² + …) (Grompone von Gioi et al. eq. 3)";
     const LAYOUT_KEYS: &'static [&'static str] = &["k"];
+    common_impl!(group "k", Self::names, Self::units);
 
     fn from_layout(direction: Direction, layout: &Layout, params: Vec<f64>) -> Result<Self, ModelError> {
         let n = single_group(Self::NAME, layout, "k")?;
@@ -60,18 +61,8 @@ impl Model for Fov {
         Ok(Fov { direction, params })
     }
 
-    fn layout_for_count(n: usize) -> Result<Layout, ModelError> {
-        Ok(Layout::from_pairs(&[("k", n)]))
-    }
-
     fn examples() -> Vec<Example> {
-        let ex = |label, direction, params: &[f64], radius| Example {
-            label,
-            direction,
-            layout: Layout::from_pairs(&[("k", params.len())]),
-            params: params.to_vec(),
-            radius,
-        };
+        let ex = Example::new::<Self>;
         vec![
             // Table 1 maps 0.5014 to the corner radius 1.05.
             ex("grompone-f3", Direction::Distortion, &TABLE_1_F3, 0.6),
@@ -79,24 +70,6 @@ impl Model for Fov {
             // Close to the classic one-parameter FOV (k0 = 0) as a correction.
             ex("near-classic-omega", Direction::Correction, &[0.1, 0.9], 1.0),
         ]
-    }
-
-    fn direction(&self) -> Direction {
-        self.direction
-    }
-    fn layout(&self) -> Layout {
-        Layout::from_pairs(&[("k", self.params.len())])
-    }
-    fn param_specs(&self) -> Vec<ParamSpec> {
-        let n = self.params.len();
-        // ω is the view angle at the unit radius (tan(ω/2) fixes that radius), not a
-        // length to the −1: the model does not rescale with the unit, and saying "rad"
-        // makes `rescaled` refuse instead of returning a different lens.
-        let units = (0..n).map(|i| if i == 1 { "rad".to_string() } else { format!("L^-{i}") });
-        specs(Self::names(n), units.collect())
-    }
-    fn params(&self) -> &[f64] {
-        &self.params
     }
 
     #[inline(always)]
@@ -129,5 +102,14 @@ impl Fov {
         let mut v = vec!["k0".to_string(), "omega".to_string()];
         v.extend(numbered("k", 2, n.saturating_sub(2)));
         v
+    }
+
+    fn units(n: usize) -> Vec<String> {
+        // ω is the view angle at the unit radius (tan(ω/2) fixes that radius), not a
+        // length to the −1: the model does not rescale with the unit, and saying "rad"
+        // makes `rescaled` refuse instead of returning a different lens.
+        (0..n)
+            .map(|i| if i == 1 { "rad".to_string() } else { format!("L^-{i}") })
+            .collect()
     }
 }

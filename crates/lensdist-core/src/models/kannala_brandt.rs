@@ -9,7 +9,7 @@
 //! points are pinhole-normalized, so θ < 90°; the model is scanned for folds up to
 //! θ = 89.4° (r = 100), past which it is not meant to be used.
 
-use super::common::{check_params, numbered, root_bound, scale, single_group, specs};
+use super::common::{check_params, common_impl, numbered, root_bound, scale, single_group};
 use crate::model::{Direction, Example, Layout, Model, ModelError, ParamSpec};
 use crate::scalar::{poly1, Real};
 
@@ -26,6 +26,7 @@ impl Model for KannalaBrandt {
     const NAME: &'static str = "kannala_brandt";
     const SUMMARY: &'static str = "equidistant fisheye / Kannala–Brandt: θ_d = θ (1 + k1 θ² + … ), θ = atan(r)";
     const LAYOUT_KEYS: &'static [&'static str] = &["k"];
+    common_impl!(group "k", |n| numbered("k", 1, n), |n| vec!["1".to_string(); n]);
 
     fn from_layout(direction: Direction, layout: &Layout, params: Vec<f64>) -> Result<Self, ModelError> {
         let n = single_group(Self::NAME, layout, "k")?;
@@ -33,18 +34,8 @@ impl Model for KannalaBrandt {
         Ok(KannalaBrandt { direction, params })
     }
 
-    fn layout_for_count(n: usize) -> Result<Layout, ModelError> {
-        Ok(Layout::from_pairs(&[("k", n)]))
-    }
-
     fn examples() -> Vec<Example> {
-        let ex = |label, direction, params: &[f64], radius| Example {
-            label,
-            direction,
-            layout: Layout::from_pairs(&[("k", params.len())]),
-            params: params.to_vec(),
-            radius,
-        };
+        let ex = Example::new::<Self>;
         vec![
             // A T265-class fisheye (OpenCV fisheye calibration of a ~165° lens).
             ex(
@@ -61,20 +52,6 @@ impl Model for KannalaBrandt {
                 1.0,
             ),
         ]
-    }
-
-    fn direction(&self) -> Direction {
-        self.direction
-    }
-    fn layout(&self) -> Layout {
-        Layout::from_pairs(&[("k", self.params.len())])
-    }
-    fn param_specs(&self) -> Vec<ParamSpec> {
-        let n = self.params.len();
-        specs(numbered("k", 1, n), vec!["1".to_string(); n])
-    }
-    fn params(&self) -> &[f64] {
-        &self.params
     }
 
     #[inline(always)]

@@ -21,7 +21,7 @@
 //! normalization radius, so they do not scale as powers of a length and the models cannot
 //! be rescaled exactly; poly5 has no such term: k1 in L⁻², k2 in L⁻⁴.
 
-use super::common::{check_params, radial_fold_bound, radius, scale, single_group, specs};
+use super::common::{common_impl, radial_fold_bound, radius, scale};
 use crate::model::{Direction, Example, Layout, Model, ModelError, ParamSpec};
 use crate::scalar::Real;
 
@@ -42,10 +42,6 @@ macro_rules! lensfun_model {
         impl $ty {
             const PARAM_NAMES: &'static [&'static str] = &$names;
             const PARAM_UNITS: &'static [&'static str] = &$units;
-
-            fn names() -> Vec<String> {
-                Self::PARAM_NAMES.iter().map(|s| s.to_string()).collect()
-            }
         }
     };
 }
@@ -54,57 +50,15 @@ lensfun_model!(Poly3, ["k1"], ["1"]);
 lensfun_model!(Poly5, ["k1", "k2"], ["L^-2", "L^-4"]);
 lensfun_model!(PtLens, ["a", "b", "c"], ["1", "1", "1"]);
 
-/// The layout check every Lensfun model shares: group `k` with exactly its count.
-fn fixed_layout(model: &str, layout: &Layout, n: usize) -> Result<(), ModelError> {
-    let got = single_group(model, layout, "k")?;
-    if got != n {
-        return Err(ModelError(format!("{model}: layout k must be {n}, got {got}")));
-    }
-    Ok(())
-}
-
-fn fixed_count(model: &str, n: usize, want: usize) -> Result<Layout, ModelError> {
-    if n != want {
-        return Err(ModelError(format!("{model}: expected {want} parameters, got {n}")));
-    }
-    Ok(Layout::from_pairs(&[("k", want)]))
-}
-
-fn example(label: &'static str, direction: Direction, params: &[f64], radius: f64) -> Example {
-    Example {
-        label,
-        direction,
-        layout: Layout::from_pairs(&[("k", params.len())]),
-        params: params.to_vec(),
-        radius,
-    }
-}
-
-macro_rules! common_impl {
+/// What the three Lensfun models share beyond their formulas: one layout group `k` of
+/// their fixed parameters, [`common_impl!`], and the fold bound of their radial profile
+/// `profile()`.
+macro_rules! lensfun_impl {
     () => {
-        fn from_layout(direction: Direction, layout: &Layout, params: Vec<f64>) -> Result<Self, ModelError> {
-            fixed_layout(Self::NAME, layout, Self::PARAM_NAMES.len())?;
-            check_params(Self::NAME, &Self::names(), &params)?;
-            Ok(Self { direction, params })
-        }
-        fn layout_for_count(n: usize) -> Result<Layout, ModelError> {
-            fixed_count(Self::NAME, n, Self::PARAM_NAMES.len())
-        }
-        fn direction(&self) -> Direction {
-            self.direction
-        }
-        fn layout(&self) -> Layout {
-            Layout::from_pairs(&[("k", self.params.len())])
-        }
-        fn param_specs(&self) -> Vec<ParamSpec> {
-            specs(
-                Self::names(),
-                Self::PARAM_UNITS.iter().map(|s| s.to_string()).collect(),
-            )
-        }
-        fn params(&self) -> &[f64] {
-            &self.params
-        }
+        const LAYOUT_KEYS: &'static [&'static str] = &["k"];
+        const LANE_MAP: bool = true;
+        common_impl!(fixed "k");
+
         fn radially_symmetric(&self) -> bool {
             true
         }
@@ -140,11 +94,10 @@ impl PtLens {
 impl Model for Poly3 {
     const NAME: &'static str = "poly3";
     const SUMMARY: &'static str = "Lensfun poly3: r_d = r_u (1 − k1 + k1 r_u²)";
-    const LAYOUT_KEYS: &'static [&'static str] = &["k"];
-    const LANE_MAP: bool = true;
-    common_impl!();
+    lensfun_impl!();
 
     fn examples() -> Vec<Example> {
+        let example = Example::new::<Self>;
         vec![
             // Lensfun's database (slr-pentax.xml): smc Pentax-DA 50-200mm at 95 mm.
             example("pentax-da-50-200-at-95", Direction::Distortion, &[0.007697], CORNER_3_2),
@@ -168,11 +121,10 @@ impl Model for Poly3 {
 impl Model for Poly5 {
     const NAME: &'static str = "poly5";
     const SUMMARY: &'static str = "Lensfun poly5: r_d = r_u (1 + k1 r_u² + k2 r_u⁴)";
-    const LAYOUT_KEYS: &'static [&'static str] = &["k"];
-    const LANE_MAP: bool = true;
-    common_impl!();
+    lensfun_impl!();
 
     fn examples() -> Vec<Example> {
+        let example = Example::new::<Self>;
         vec![
             // Lensfun's database (compact-canon.xml): Canon PowerShot G12 at 6.1 mm.
             example(
@@ -200,11 +152,10 @@ impl Model for Poly5 {
 impl Model for PtLens {
     const NAME: &'static str = "ptlens";
     const SUMMARY: &'static str = "Lensfun/PanoTools ptlens: r_d = r_u (a r_u³ + b r_u² + c r_u + 1 − a − b − c)";
-    const LAYOUT_KEYS: &'static [&'static str] = &["k"];
-    const LANE_MAP: bool = true;
-    common_impl!();
+    lensfun_impl!();
 
     fn examples() -> Vec<Example> {
+        let example = Example::new::<Self>;
         vec![
             // Lensfun's database (slr-pentax.xml): Pentax-F 28-80mm at 36 mm and 28 mm.
             example(

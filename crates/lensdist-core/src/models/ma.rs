@@ -16,7 +16,7 @@
 //! cases merged. A root past the model's fold is still rejected by the engine's domain
 //! check (NaN and a flag), as every inverse is.
 
-use super::common::{check_params, numbered, radial_fold_bound, radius, scale, specs};
+use super::common::{common_impl, radial_fold_bound, radius, scale};
 use super::roots::real_roots_cubic;
 use crate::model::{Direction, Example, Layout, Model, ModelError, ParamSpec};
 use crate::scalar::Real;
@@ -28,20 +28,22 @@ pub struct Ma<const ID: usize> {
 }
 
 const NAMES: [&str; 10] = ["ma0", "ma1", "ma2", "ma3", "ma4", "ma5", "ma6", "ma7", "ma8", "ma9"];
-const COUNTS: [usize; 10] = [2, 1, 1, 2, 1, 1, 2, 2, 3, 3];
-/// Powers of r of each coefficient, per model.
-const POWERS: [&[usize]; 10] = [
-    &[2, 4],
-    &[1],
-    &[2],
-    &[1, 2],
-    &[1],
-    &[2],
-    &[1, 2],
-    &[1, 2],
-    &[1, 1, 2],
-    &[2, 1, 2],
+/// The units of each model's coefficients (a coefficient of r^i is in L^-i); their
+/// number is the model's parameter count.
+const UNITS: [&[&str]; 10] = [
+    &["L^-2", "L^-4"],
+    &["L^-1"],
+    &["L^-2"],
+    &["L^-1", "L^-2"],
+    &["L^-1"],
+    &["L^-2"],
+    &["L^-1", "L^-2"],
+    &["L^-1", "L^-2"],
+    &["L^-1", "L^-1", "L^-2"],
+    &["L^-2", "L^-1", "L^-2"],
 ];
+/// k1, k2, k3: the names of the first one to three coefficients.
+const K: &[&str] = &["k1", "k2", "k3"];
 
 /// Ma, Chen & Moore, Table III (the Microsoft images, focal-normalized units): each
 /// model's final k, which the examples use.
@@ -59,6 +61,9 @@ const TABLE_III: [&[f64]; 10] = [
 ];
 
 impl<const ID: usize> Ma<ID> {
+    const PARAM_NAMES: &'static [&'static str] = K.split_at(UNITS[ID].len()).0;
+    const PARAM_UNITS: &'static [&'static str] = UNITS[ID];
+
     /// Numerator and denominator of f in r, ascending.
     fn profile(&self) -> (Vec<f64>, Vec<f64>) {
         let k = &self.params;
@@ -99,66 +104,14 @@ impl<const ID: usize> Model for Ma<ID> {
     const SUMMARY: &'static str = "Ma, Chen & Moore's radial model (Table II), closed-form undistortion but for #0";
     const LAYOUT_KEYS: &'static [&'static str] = &["k"];
     const LANE_MAP: bool = true;
-
-    fn from_layout(direction: Direction, layout: &Layout, params: Vec<f64>) -> Result<Self, ModelError> {
-        layout.check_keys(Self::NAME, Self::LAYOUT_KEYS)?;
-        if layout.get("k") != COUNTS[ID] {
-            return Err(ModelError(format!(
-                "{}: has exactly {} coefficients, got layout k={}",
-                Self::NAME,
-                COUNTS[ID],
-                layout.get("k")
-            )));
-        }
-        check_params(Self::NAME, &numbered("k", 1, COUNTS[ID]), &params)?;
-        Ok(Ma { direction, params })
-    }
-
-    fn layout_for_count(n: usize) -> Result<Layout, ModelError> {
-        if n != COUNTS[ID] {
-            return Err(ModelError(format!(
-                "{}: has exactly {} coefficients, got {n}",
-                Self::NAME,
-                COUNTS[ID]
-            )));
-        }
-        Ok(Layout::from_pairs(&[("k", n)]))
-    }
+    common_impl!(fixed "k");
 
     fn examples() -> Vec<Example> {
-        let p = TABLE_III[ID].to_vec();
+        let ex = Example::new::<Self>;
         vec![
-            Example {
-                label: "table-iii-microsoft",
-                direction: Direction::Distortion,
-                layout: Layout::from_pairs(&[("k", p.len())]),
-                params: p.clone(),
-                radius: 0.5,
-            },
-            Example {
-                label: "table-iii-as-correction",
-                direction: Direction::Correction,
-                layout: Layout::from_pairs(&[("k", p.len())]),
-                params: p,
-                radius: 0.5,
-            },
+            ex("table-iii-microsoft", Direction::Distortion, TABLE_III[ID], 0.5),
+            ex("table-iii-as-correction", Direction::Correction, TABLE_III[ID], 0.5),
         ]
-    }
-
-    fn direction(&self) -> Direction {
-        self.direction
-    }
-    fn layout(&self) -> Layout {
-        Layout::from_pairs(&[("k", COUNTS[ID])])
-    }
-    fn param_specs(&self) -> Vec<ParamSpec> {
-        specs(
-            numbered("k", 1, COUNTS[ID]),
-            POWERS[ID].iter().map(|i| format!("L^-{i}")).collect(),
-        )
-    }
-    fn params(&self) -> &[f64] {
-        &self.params
     }
 
     #[inline(always)]

@@ -12,7 +12,7 @@
 //! (eq. 1); eqs. 2 and 4 are re-estimated approximations of the same inverse, eq. 5 frees
 //! the denominator and makes the numerator linear. A coefficient of r^(2i) is in L^-2i.
 
-use super::common::{check_params, numbered, poly_add, radial_fold_bound, scale, specs};
+use super::common::{common_impl, poly_add, radial_fold_bound, scale};
 use crate::model::{Direction, Example, Layout, Model, ModelError, ParamSpec};
 use crate::scalar::Real;
 
@@ -23,16 +23,16 @@ pub struct Mallon<const EQ: usize> {
 }
 
 const NAMES: [&str; 6] = ["", "", "mallon2", "mallon3", "mallon4", "mallon5"];
-const COUNTS: [usize; 6] = [0, 0, 2, 2, 2, 6];
+/// Eqs. 2–4 re-estimate k1, k2; eq. 5 has its own a1..a6 (a coefficient of r^(2i) is in
+/// L^-2i).
+const K_NAMES: &[&str] = &["k1", "k2"];
+const K_UNITS: &[&str] = &["L^-2", "L^-4"];
+const A_NAMES: &[&str] = &["a1", "a2", "a3", "a4", "a5", "a6"];
+const A_UNITS: &[&str] = &["L^-2", "L^-4", "L^-6", "L^-8", "L^-2", "L^-4"];
 
 impl<const EQ: usize> Mallon<EQ> {
-    fn names() -> Vec<String> {
-        if EQ == 5 {
-            numbered("a", 1, 6)
-        } else {
-            numbered("k", 1, 2)
-        }
-    }
+    const PARAM_NAMES: &'static [&'static str] = if EQ == 5 { A_NAMES } else { K_NAMES };
+    const PARAM_UNITS: &'static [&'static str] = if EQ == 5 { A_UNITS } else { K_UNITS };
 
     /// δ's numerator and denominator in r², ascending.
     fn delta(&self) -> (Vec<f64>, Vec<f64>) {
@@ -67,31 +67,7 @@ impl<const EQ: usize> Model for Mallon<EQ> {
     const LAYOUT_KEYS: &'static [&'static str] = &["k"];
     const LANE_MAP: bool = true;
     const DEFAULT_DIRECTION: Direction = Direction::Correction;
-
-    fn from_layout(direction: Direction, layout: &Layout, params: Vec<f64>) -> Result<Self, ModelError> {
-        layout.check_keys(Self::NAME, Self::LAYOUT_KEYS)?;
-        if layout.get("k") != COUNTS[EQ] {
-            return Err(ModelError(format!(
-                "{}: has exactly {} coefficients, got layout k={}",
-                Self::NAME,
-                COUNTS[EQ],
-                layout.get("k")
-            )));
-        }
-        check_params(Self::NAME, &Self::names(), &params)?;
-        Ok(Mallon { direction, params })
-    }
-
-    fn layout_for_count(n: usize) -> Result<Layout, ModelError> {
-        if n != COUNTS[EQ] {
-            return Err(ModelError(format!(
-                "{}: has exactly {} coefficients, got {n}",
-                Self::NAME,
-                COUNTS[EQ]
-            )));
-        }
-        Ok(Layout::from_pairs(&[("k", n)]))
-    }
+    common_impl!(fixed "k");
 
     fn examples() -> Vec<Example> {
         // Fig. 1's set-up: points in [−0.5, 0.5]² (corner radius 0.707), a barrel level
@@ -101,41 +77,17 @@ impl<const EQ: usize> Model for Mallon<EQ> {
             5 => vec![-0.2, -0.05, 0.02, 0.01, -0.18, -0.06],
             _ => vec![-0.2, -0.1],
         };
+        let pincushion: Vec<f64> = p.iter().map(|v| -0.5 * v).collect();
+        let ex = Example::new::<Self>;
         vec![
-            Example {
-                label: "fig1-barrel",
-                direction: Direction::Correction,
-                layout: Layout::from_pairs(&[("k", p.len())]),
-                params: p.clone(),
-                radius: 0.71,
-            },
-            Example {
-                label: "fig1-pincushion-as-distortion",
-                direction: Direction::Distortion,
-                layout: Layout::from_pairs(&[("k", p.len())]),
-                params: p.iter().map(|v| -0.5 * v).collect(),
-                radius: 0.71,
-            },
+            ex("fig1-barrel", Direction::Correction, &p, 0.71),
+            ex(
+                "fig1-pincushion-as-distortion",
+                Direction::Distortion,
+                &pincushion,
+                0.71,
+            ),
         ]
-    }
-
-    fn direction(&self) -> Direction {
-        self.direction
-    }
-    fn layout(&self) -> Layout {
-        Layout::from_pairs(&[("k", COUNTS[EQ])])
-    }
-    fn param_specs(&self) -> Vec<ParamSpec> {
-        let units = match EQ {
-            5 => ["L^-2", "L^-4", "L^-6", "L^-8", "L^-2", "L^-4"]
-                .map(String::from)
-                .to_vec(),
-            _ => ["L^-2", "L^-4"].map(String::from).to_vec(),
-        };
-        specs(Self::names(), units)
-    }
-    fn params(&self) -> &[f64] {
-        &self.params
     }
 
     #[inline(always)]

@@ -9,7 +9,7 @@
 //! `a1..aT, b1..bT` (layout `a = b = T`); a coefficient of x^i y^j is in L^(1-i-j).
 //! Translation-invariant: a shift of the centre only changes the coefficients.
 
-use super::common::{check_params, nonlinear_reach, numbered, specs};
+use super::common::{check_params, common_impl, nonlinear_reach, numbered, specs};
 use crate::model::{Direction, Example, Layout, Model, ModelError, ParamSpec};
 use crate::scalar::Real;
 
@@ -117,6 +117,10 @@ impl Model for Polynomial {
     const SUMMARY: &'static str = "bivariate polynomial of any order in x, y (Grompone von Gioi et al. eq. 4)";
     const LAYOUT_KEYS: &'static [&'static str] = &["a", "b"];
     const LANE_MAP: bool = true;
+    common_impl!(
+        layout | m | Layout::from_pairs(&[("a", n_terms(m.order)), ("b", n_terms(m.order))]),
+        specs | m | specs(Self::names(m.order), m.units())
+    );
 
     fn from_layout(direction: Direction, layout: &Layout, params: Vec<f64>) -> Result<Self, ModelError> {
         layout.check_keys(Self::NAME, Self::LAYOUT_KEYS)?;
@@ -144,38 +148,14 @@ impl Model for Polynomial {
     }
 
     fn examples() -> Vec<Example> {
-        let ex = |label, direction, params: Vec<f64>, radius| Example {
-            label,
-            direction,
-            layout: Self::layout_for_count(params.len()).unwrap(),
-            params,
-            radius,
-        };
+        let ex = Example::new::<Self>;
         vec![
-            ex("grompone-p3", Direction::Distortion, table_1(3), 1.06),
-            ex("grompone-p4", Direction::Distortion, table_1(4), 1.06),
-            ex("grompone-p4-correction", Direction::Correction, table_1(4), 1.06),
+            ex("grompone-p3", Direction::Distortion, &table_1(3), 1.06),
+            ex("grompone-p4", Direction::Distortion, &table_1(4), 1.06),
+            ex("grompone-p4-correction", Direction::Correction, &table_1(4), 1.06),
             // A mild order-6 field with every monomial present.
-            ex("dense-order-6", Direction::Distortion, dense(6), 1.0),
+            ex("dense-order-6", Direction::Distortion, &dense(6), 1.0),
         ]
-    }
-
-    fn direction(&self) -> Direction {
-        self.direction
-    }
-    fn layout(&self) -> Layout {
-        let t = n_terms(self.order);
-        Layout::from_pairs(&[("a", t), ("b", t)])
-    }
-    fn param_specs(&self) -> Vec<ParamSpec> {
-        let units: Vec<String> = exponents(self.order)
-            .into_iter()
-            .map(|(i, j)| format!("L^{}", 1 - (i + j) as i64))
-            .collect();
-        specs(Self::names(self.order), [units.clone(), units].concat())
-    }
-    fn params(&self) -> &[f64] {
-        &self.params
     }
 
     #[inline(always)]
@@ -202,6 +182,15 @@ impl Polynomial {
     fn names(order: usize) -> Vec<String> {
         let t = n_terms(order);
         [numbered("a", 1, t), numbered("b", 1, t)].concat()
+    }
+
+    /// A coefficient of x^i y^j is in L^(1-i-j), in both components.
+    fn units(&self) -> Vec<String> {
+        let units: Vec<String> = exponents(self.order)
+            .into_iter()
+            .map(|(i, j)| format!("L^{}", 1 - (i + j) as i64))
+            .collect();
+        [units.clone(), units].concat()
     }
 }
 

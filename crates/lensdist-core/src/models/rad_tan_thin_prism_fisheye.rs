@@ -17,7 +17,7 @@
 //! cites Project Aria's camera intrinsic model page); written here from the formula.
 //! Scanned for folds up to θ = 89.4° (r = 100), like Kannala–Brandt.
 
-use super::common::{atan_ratio, check_params, fisheye_scan_radius, fixed_count, fixed_group, root_bound, specs};
+use super::common::{atan_ratio, common_impl, fisheye_scan_radius, root_bound};
 use crate::model::{Direction, Example, Layout, Model, ModelError, ParamSpec};
 use crate::scalar::Real;
 
@@ -27,7 +27,11 @@ pub struct RadTanThinPrismFisheye {
     params: Vec<f64>,
 }
 
-const NAMES: [&str; 12] = ["k0", "k1", "k2", "k3", "k4", "k5", "p0", "p1", "s0", "s1", "s2", "s3"];
+impl RadTanThinPrismFisheye {
+    const PARAM_NAMES: &'static [&'static str] =
+        &["k0", "k1", "k2", "k3", "k4", "k5", "p0", "p1", "s0", "s1", "s2", "s3"];
+    const PARAM_UNITS: &'static [&'static str] = &["1"; 12];
+}
 
 /// Illustrative coefficients for a ~150° fisheye (radial terms of 1e-3..1e-1 alternating
 /// in sign, tangential and prism terms of 1e-5..1e-3): **not** one published calibration —
@@ -41,46 +45,18 @@ impl Model for RadTanThinPrismFisheye {
     const SUMMARY: &'static str =
         "COLMAP RAD_TAN_THIN_PRISM_FISHEYE / Aria Fisheye624: θ = atan(r), radial k0..k5 in θ², then tangential p0 p1 and thin prism s0..s3 on θ_d";
     const LAYOUT_KEYS: &'static [&'static str] = &["k"];
-
-    fn from_layout(direction: Direction, layout: &Layout, params: Vec<f64>) -> Result<Self, ModelError> {
-        fixed_group(Self::NAME, layout, "k", NAMES.len())?;
-        check_params(Self::NAME, &names(), &params)?;
-        Ok(RadTanThinPrismFisheye { direction, params })
-    }
-
-    fn layout_for_count(n: usize) -> Result<Layout, ModelError> {
-        fixed_count(Self::NAME, "k", NAMES.len(), n)
-    }
+    common_impl!(fixed "k");
 
     fn examples() -> Vec<Example> {
-        let ex = |label, direction, params: [f64; 12], radius| Example {
-            label,
-            direction,
-            layout: Layout::from_pairs(&[("k", 12)]),
-            params: params.to_vec(),
-            radius,
-        };
+        let ex = Example::new::<Self>;
         let mut radial_only = ARIA_LIKE;
         radial_only[6..].fill(0.0);
         vec![
             // A 150° lens: its frame corner is at θ ≈ 75°, r ≈ 3.7.
-            ex("aria-like", Direction::Distortion, ARIA_LIKE, 3.7),
-            ex("aria-like-radial-only", Direction::Distortion, radial_only, 3.7),
-            ex("aria-like-as-correction", Direction::Correction, ARIA_LIKE, 1.0),
+            ex("aria-like", Direction::Distortion, &ARIA_LIKE, 3.7),
+            ex("aria-like-radial-only", Direction::Distortion, &radial_only, 3.7),
+            ex("aria-like-as-correction", Direction::Correction, &ARIA_LIKE, 1.0),
         ]
-    }
-
-    fn direction(&self) -> Direction {
-        self.direction
-    }
-    fn layout(&self) -> Layout {
-        Layout::from_pairs(&[("k", 12)])
-    }
-    fn param_specs(&self) -> Vec<ParamSpec> {
-        specs(names(), vec!["1".to_string(); 12])
-    }
-    fn params(&self) -> &[f64] {
-        &self.params
     }
 
     #[inline(always)]
@@ -126,8 +102,4 @@ impl Model for RadTanThinPrismFisheye {
         // Twice the bound: a one-term model folds exactly at it.
         fisheye_scan_radius(2.0 * theta)
     }
-}
-
-fn names() -> Vec<String> {
-    NAMES.iter().map(|s| s.to_string()).collect()
 }

@@ -8,7 +8,9 @@
 //! depend on |p| itself, not only on |p|². The centre of distortion is the origin: a
 //! centre elsewhere is a change of coordinates (see `ld.model(..., center=)`).
 
-use super::common::{check_params, horner, numbered, radial_fold_bound, radius, scale, single_group, specs};
+use super::common::{
+    check_params, common_impl, horner, inverse_powers, numbered, radial_fold_bound, radius, scale, single_group,
+};
 use crate::model::{Direction, Example, Layout, Model, ModelError, ParamSpec};
 use crate::scalar::Real;
 
@@ -28,6 +30,7 @@ impl Model for Radial {
     const SUMMARY: &'static str = "radial, all powers: r' = r (k0 + k1 r + k2 r² + …) (Grompone von Gioi et al. eq. 1)";
     const LAYOUT_KEYS: &'static [&'static str] = &["k"];
     const LANE_MAP: bool = true;
+    common_impl!(group "k", |n| numbered("k", 0, n), inverse_powers);
 
     fn from_layout(direction: Direction, layout: &Layout, params: Vec<f64>) -> Result<Self, ModelError> {
         let n = single_group(Self::NAME, layout, "k")?;
@@ -38,19 +41,8 @@ impl Model for Radial {
         Ok(Radial { direction, params })
     }
 
-    fn layout_for_count(n: usize) -> Result<Layout, ModelError> {
-        Ok(Layout::from_pairs(&[("k", n)]))
-    }
-
     fn examples() -> Vec<Example> {
-        let l = |n| Layout::from_pairs(&[("k", n)]);
-        let ex = |label, direction, params: &[f64], radius| Example {
-            label,
-            direction,
-            layout: l(params.len()),
-            params: params.to_vec(),
-            radius,
-        };
+        let ex = Example::new::<Self>;
         vec![
             ex("grompone-r2", Direction::Distortion, &TABLE_1_R2, 1.06),
             ex("grompone-r4", Direction::Distortion, &TABLE_1_R4, 1.06),
@@ -58,20 +50,6 @@ impl Model for Radial {
             // Barrel with a fold at r = 1/√1.2 ≈ 0.913, inside the radius.
             ex("barrel-folds", Direction::Distortion, &[1.0, 0.0, -0.4], 1.0),
         ]
-    }
-
-    fn direction(&self) -> Direction {
-        self.direction
-    }
-    fn layout(&self) -> Layout {
-        Layout::from_pairs(&[("k", self.params.len())])
-    }
-    fn param_specs(&self) -> Vec<ParamSpec> {
-        let n = self.params.len();
-        specs(numbered("k", 0, n), (0..n).map(|i| format!("L^-{i}")).collect())
-    }
-    fn params(&self) -> &[f64] {
-        &self.params
     }
 
     #[inline(always)]

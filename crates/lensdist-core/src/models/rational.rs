@@ -8,7 +8,7 @@
 //! Parameters `a1..aT, b1..bT, c1..cT` (layout `a = b = c = T`). The three share one
 //! overall scale, which a fit removes by fixing C's constant term to 1 (the last c).
 
-use super::common::{check_params, nonlinear_reach, numbered, specs};
+use super::common::{check_params, common_impl, nonlinear_reach, numbered, specs};
 use super::polynomial::{eval, exponents, n_terms, order_of, powers, MAX_ORDER};
 use crate::model::{Direction, Example, Layout, Model, ModelError, ParamSpec};
 use crate::scalar::Real;
@@ -43,6 +43,13 @@ impl Model for Rational {
         "rational function: ratios of bivariate polynomials of any order (Grompone von Gioi et al. eq. 5)";
     const LAYOUT_KEYS: &'static [&'static str] = &["a", "b", "c"];
     const LANE_MAP: bool = true;
+    common_impl!(
+        layout | m | {
+            let t = n_terms(m.order);
+            Layout::from_pairs(&[("a", t), ("b", t), ("c", t)])
+        },
+        specs | m | specs(Self::names(m.order), m.units())
+    );
 
     fn from_layout(direction: Direction, layout: &Layout, params: Vec<f64>) -> Result<Self, ModelError> {
         layout.check_keys(Self::NAME, Self::LAYOUT_KEYS)?;
@@ -73,34 +80,11 @@ impl Model for Rational {
     }
 
     fn examples() -> Vec<Example> {
-        let ex = |label, direction, params: Vec<f64>, radius| Example {
-            label,
-            direction,
-            layout: Self::layout_for_count(params.len()).unwrap(),
-            params,
-            radius,
-        };
+        let ex = Example::new::<Self>;
         vec![
-            ex("grompone-ra2", Direction::Distortion, table_1(), 1.06),
-            ex("grompone-ra2-correction", Direction::Correction, table_1(), 1.06),
+            ex("grompone-ra2", Direction::Distortion, &table_1(), 1.06),
+            ex("grompone-ra2-correction", Direction::Correction, &table_1(), 1.06),
         ]
-    }
-
-    fn direction(&self) -> Direction {
-        self.direction
-    }
-    fn layout(&self) -> Layout {
-        let t = n_terms(self.order);
-        Layout::from_pairs(&[("a", t), ("b", t), ("c", t)])
-    }
-    fn param_specs(&self) -> Vec<ParamSpec> {
-        let e = exponents(self.order);
-        let num: Vec<String> = e.iter().map(|(i, j)| format!("L^{}", 1 - (i + j) as i64)).collect();
-        let den: Vec<String> = e.iter().map(|(i, j)| format!("L^{}", -((i + j) as i64))).collect();
-        specs(Self::names(self.order), [num.clone(), num, den].concat())
-    }
-    fn params(&self) -> &[f64] {
-        &self.params
     }
 
     #[inline(always)]
@@ -143,5 +127,13 @@ impl Rational {
     fn names(order: usize) -> Vec<String> {
         let t = n_terms(order);
         [numbered("a", 1, t), numbered("b", 1, t), numbered("c", 1, t)].concat()
+    }
+
+    /// A numerator coefficient of x^i y^j is in L^(1-i-j), a denominator one in L^(-i-j).
+    fn units(&self) -> Vec<String> {
+        let e = exponents(self.order);
+        let num: Vec<String> = e.iter().map(|(i, j)| format!("L^{}", 1 - (i + j) as i64)).collect();
+        let den: Vec<String> = e.iter().map(|(i, j)| format!("L^{}", -((i + j) as i64))).collect();
+        [num.clone(), num, den].concat()
     }
 }

@@ -17,7 +17,7 @@
 //! Without p and s it is Kannala–Brandt with four terms (COLMAP's `OPENCV_FISHEYE`).
 //! Scanned for folds up to θ = 89.4° (r = 100), like Kannala–Brandt.
 
-use super::common::{atan_ratio, check_params, fisheye_scan_radius, fixed_count, fixed_group, root_bound, specs};
+use super::common::{atan_ratio, common_impl, fisheye_scan_radius, root_bound};
 use crate::model::{Direction, Example, Layout, Model, ModelError, ParamSpec};
 use crate::scalar::Real;
 
@@ -27,7 +27,10 @@ pub struct ThinPrismFisheye {
     params: Vec<f64>,
 }
 
-const NAMES: [&str; 8] = ["k1", "k2", "p1", "p2", "k3", "k4", "sx1", "sy1"];
+impl ThinPrismFisheye {
+    const PARAM_NAMES: &'static [&'static str] = &["k1", "k2", "p1", "p2", "k3", "k4", "sx1", "sy1"];
+    const PARAM_UNITS: &'static [&'static str] = &["1"; 8];
+}
 
 /// A real Kannala–Brandt calibration for the radial part: an Intel RealSense T265
 /// fisheye's k1..k4 (basalt `data/t265_kb4_calib.json`, cam0, 848×800, fx ≈ 286.6),
@@ -44,25 +47,10 @@ impl Model for ThinPrismFisheye {
     const SUMMARY: &'static str =
         "COLMAP THIN_PRISM_FISHEYE: equidistant θ = atan(r), radial k1..k4 in θ², tangential p1 p2, thin prism sx1 sy1";
     const LAYOUT_KEYS: &'static [&'static str] = &["k"];
-
-    fn from_layout(direction: Direction, layout: &Layout, params: Vec<f64>) -> Result<Self, ModelError> {
-        fixed_group(Self::NAME, layout, "k", NAMES.len())?;
-        check_params(Self::NAME, &names(), &params)?;
-        Ok(ThinPrismFisheye { direction, params })
-    }
-
-    fn layout_for_count(n: usize) -> Result<Layout, ModelError> {
-        fixed_count(Self::NAME, "k", NAMES.len(), n)
-    }
+    common_impl!(fixed "k");
 
     fn examples() -> Vec<Example> {
-        let ex = |label, direction, params: [f64; 8], radius| Example {
-            label,
-            direction,
-            layout: Layout::from_pairs(&[("k", 8)]),
-            params: params.to_vec(),
-            radius,
-        };
+        let ex = Example::new::<Self>;
         let [k1, k2, k3, k4] = T265_K;
         vec![
             // The T265's radial part with tangential and prism terms of the size COLMAP
@@ -72,36 +60,23 @@ impl Model for ThinPrismFisheye {
             ex(
                 "t265-radial-with-prism",
                 Direction::Distortion,
-                [k1, k2, 4.0e-4, -2.5e-4, k3, k4, 6.0e-4, -3.0e-4],
+                &[k1, k2, 4.0e-4, -2.5e-4, k3, k4, 6.0e-4, -3.0e-4],
                 5.0,
             ),
             // The radial part alone: Kannala–Brandt through COLMAP's parameter order.
             ex(
                 "t265-radial-only",
                 Direction::Distortion,
-                [k1, k2, 0.0, 0.0, k3, k4, 0.0, 0.0],
+                &[k1, k2, 0.0, 0.0, k3, k4, 0.0, 0.0],
                 5.0,
             ),
             ex(
                 "t265-as-correction",
                 Direction::Correction,
-                [k1, k2, 4.0e-4, -2.5e-4, k3, k4, 6.0e-4, -3.0e-4],
+                &[k1, k2, 4.0e-4, -2.5e-4, k3, k4, 6.0e-4, -3.0e-4],
                 1.0,
             ),
         ]
-    }
-
-    fn direction(&self) -> Direction {
-        self.direction
-    }
-    fn layout(&self) -> Layout {
-        Layout::from_pairs(&[("k", 8)])
-    }
-    fn param_specs(&self) -> Vec<ParamSpec> {
-        specs(names(), vec!["1".to_string(); 8])
-    }
-    fn params(&self) -> &[f64] {
-        &self.params
     }
 
     #[inline(always)]
@@ -138,8 +113,4 @@ impl Model for ThinPrismFisheye {
         // Twice the bound: a one-term model folds exactly at it.
         fisheye_scan_radius(2.0 * theta)
     }
-}
-
-fn names() -> Vec<String> {
-    NAMES.iter().map(|s| s.to_string()).collect()
 }

@@ -24,7 +24,7 @@
 //! 0: the model ends there. m is radially monotonic (d|m|/dr ∝ 1 + ξ/√(r² + 1) > 0), so
 //! folds come from the radial–tangential part alone and its bound in ρ carries over.
 
-use super::common::{check_params, numbered, root_bound, FISHEYE_MAX_RADIUS};
+use super::common::{check_params, common_impl, numbered, root_bound, specs, FISHEYE_MAX_RADIUS};
 use crate::model::{Direction, Example, Layout, Model, ModelError, ParamSpec};
 use crate::scalar::{poly1, Real};
 
@@ -76,6 +76,10 @@ impl Model for Unified {
         "unified omnidirectional (Mei; Kalibr omni-radtan): m = p / (1 + ξ √(r² + 1)), then OpenCV's radial k and tangential p1 p2 on m";
     const LAYOUT_KEYS: &'static [&'static str] = &["k", "p"];
     const LANE_MAP: bool = true;
+    common_impl!(
+        layout | m | Layout::from_pairs(&[("k", m.n_k), ("p", m.n_p)]),
+        specs | m | specs(Self::names(m.n_k, m.n_p), vec!["1".to_string(); m.params.len()])
+    );
 
     fn from_layout(direction: Direction, layout: &Layout, params: Vec<f64>) -> Result<Self, ModelError> {
         layout.check_keys(Self::NAME, Self::LAYOUT_KEYS)?;
@@ -105,13 +109,7 @@ impl Model for Unified {
     }
 
     fn examples() -> Vec<Example> {
-        let ex = |label, direction, params: &[f64], radius| Example {
-            label,
-            direction,
-            layout: Layout::from_pairs(&[("k", 2), ("p", 2)]),
-            params: params.to_vec(),
-            radius,
-        };
+        let ex = Example::new::<Self>;
         vec![
             // Their 752×480 frame corners are at ideal radii ≈ 1.4.
             ex("kalibr-wiki-cam1", Direction::Distortion, &KALIBR_WIKI_CAM1, 1.5),
@@ -127,33 +125,8 @@ impl Model for Unified {
                 &KALIBR_WIKI_CAM1,
                 0.5,
             ),
-            Example {
-                label: "mei-xi-only",
-                direction: Direction::Distortion,
-                layout: Layout::from_pairs(&[("k", 0), ("p", 0)]),
-                params: vec![0.9],
-                radius: 5.0,
-            },
+            ex("mei-xi-only", Direction::Distortion, &[0.9], 5.0),
         ]
-    }
-
-    fn direction(&self) -> Direction {
-        self.direction
-    }
-    fn layout(&self) -> Layout {
-        Layout::from_pairs(&[("k", self.n_k), ("p", self.n_p)])
-    }
-    fn param_specs(&self) -> Vec<ParamSpec> {
-        let names = Self::names(self.n_k, self.n_p);
-        let n = names.len();
-        names
-            .into_iter()
-            .zip(vec!["1".to_string(); n])
-            .map(|(name, unit)| ParamSpec::new(name, unit))
-            .collect()
-    }
-    fn params(&self) -> &[f64] {
-        &self.params
     }
 
     #[inline(always)]
