@@ -2,6 +2,7 @@
 from the Rust registry's count rules and the Python facts, that every module asks instead
 of branching on names — and a model that only the table knows fits and converts."""
 
+import importlib
 import sys
 
 import numpy as np
@@ -174,7 +175,21 @@ def test_the_old_module_paths_are_the_new_modules():
     assert fit_module.fit is ld.fit is lensdist.fitting.fitter.fit
     # ld.* unchanged: the file conversion and the model constructor are functions.
     assert callable(ld.convert) and ld.convert.__module__ == "lensdist.formats._io"
-    assert ld.model.__module__ == "lensdist.zoo"
+    assert ld.model.__module__ == "lensdist.model.registry"
+    # The model layer's old paths are its modules themselves (issue #22, one release).
+    for old, new in (
+        ("_model", "base"),
+        ("brown", "brown"),
+        ("zoo", "registry"),
+        ("info", "info"),
+        ("_arrays", "arrays"),
+    ):
+        assert importlib.import_module(f"lensdist.{old}") is importlib.import_module(
+            f"lensdist.model.{new}"
+        )
+    # The package lensdist.model does not hide ld.model, the function, once imported.
+    importlib.import_module("lensdist.model.family")
+    assert callable(ld.model) and ld.model("eucm", [0.5, 1.0]).name == "eucm"
     assert ld.convert_model is lensdist.fitting.convert.convert_model
 
 

@@ -8,8 +8,6 @@
 from __future__ import annotations
 
 from . import _core
-from ._model import Model, RegistryModel
-from .brown import Brown
 from .calib import (
     Calibration,
     Detection,
@@ -36,8 +34,11 @@ from .image.batch import BatchResult, distort_images, undistort_images
 from .image.files import ImageFileError, ImageMeta, read_image, write_image
 from .image.lensfun_photos import LensfunChoice, LensfunPhotos, lensfun_photo_camera
 from .image.new_camera import ValidRegion, new_camera
-from .info import PointInfo, Status
 from .inverse_fit import InverseReport, fit_inverse, inverse_report, series_inverse
+from .model.base import Model, RegistryModel
+from .model.brown import Brown
+from .model.info import PointInfo, Status
+from .model.registry import ModelInfo, model, registry
 from .pixels import distort_pixels, undistort_pixels
 from .series import (
     IntPolynomial,
@@ -46,7 +47,6 @@ from .series import (
     inverse_series_symbolic,
     series_convergence_radius,
 )
-from .zoo import ModelInfo, model, registry
 
 __version__ = "0.1.0"
 

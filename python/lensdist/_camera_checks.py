@@ -27,8 +27,8 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 if TYPE_CHECKING:
-    from ._model import Model
     from .camera import Camera
+    from .model.base import Model
 
 #: The largest image side: 2²⁰ = 1,048,576 px is over 70 times the width of a 150 MP
 #: medium-format back (14,204 px) and keeps W·H below 2⁴⁰, so pixel counts, grids and

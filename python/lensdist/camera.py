@@ -31,10 +31,11 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from ._arrays import Points, as_points
 from ._camera_checks import CameraError, check_frame, check_size
-from ._model import Affine, Model, compose
-from .info import PointInfo
+from .model.arrays import Points, as_points
+from .model.base import Affine, Model, compose
+from .model.brown import Brown
+from .model.info import PointInfo
 from .pixels import Intrinsics, _to_normalized, _to_pixels
 
 UNITS = ("normalized", "mm", "pixels", "scaled")
@@ -354,8 +355,6 @@ class Camera:
                 f"Camera {self.name!r}: OpenCV has no {m.registry_name} model "
                 "(convert it with ld.convert)"
             )
-        from .brown import Brown
-
         b = m if isinstance(m, Brown) else Brown.from_params(m.params.tolist(), m.layout())
         return cam.K, np.array(b.to_opencv())
 

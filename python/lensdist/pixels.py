@@ -7,9 +7,9 @@ from __future__ import annotations
 import math
 from typing import Any
 
-from ._arrays import Points, as_camera_matrix
-from ._model import Affine, Model
-from .info import PointInfo
+from .model.arrays import Points, as_camera_matrix
+from .model.base import Affine, Model
+from .model.info import PointInfo
 
 #: K as ``(fx, s, cx, fy, cy)``: what ``as_camera_matrix`` returns.
 Intrinsics = tuple[float, float, float, float, float]

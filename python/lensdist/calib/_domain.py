@@ -25,8 +25,8 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from .._model import Model
-from ..brown import Brown
+from ..model.base import Model
+from ..model.brown import Brown
 
 Array = NDArray[np.float64]
 

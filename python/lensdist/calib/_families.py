@@ -22,7 +22,7 @@ from ..model.family import (
     families,
     family_of,
 )
-from ..zoo import registry, unknown_model
+from ..model.registry import registry, unknown_model
 
 __all__ = [
     "DEFAULT_LAYOUTS",

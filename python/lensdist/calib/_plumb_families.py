@@ -26,8 +26,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from .._model import Model
 from ..fitting.fitter import build as _fit_build
+from ..model.base import Model
 from ..model.family import families, family_of
 
 #: Families a shift of the centre maps into themselves: their centre is not identifiable

@@ -11,7 +11,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from .._arrays import as_points
+from ..model.arrays import as_points
 
 #: A line needs this many points for its best-fit line to leave a residual at all (two
 #: points always lie on a line).

@@ -17,8 +17,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from .._model import Model, RegistryModel
-from ..brown import Brown
+from ..model.base import Model, RegistryModel
+from ..model.brown import Brown
 
 Array = NDArray[np.float64]
 

@@ -16,7 +16,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from .._model import Model
+from ..model.base import Model
 from ._projection import inv2
 
 Array = NDArray[np.float64]

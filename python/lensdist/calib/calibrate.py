@@ -13,10 +13,10 @@ from typing import Any, ParamSpec, TypeVar
 import numpy as np
 from numpy.typing import NDArray
 
-from .._model import Model
 from ..camera import Camera
 from ..fitting.linear import one_blas_thread
-from ..zoo import describe
+from ..model.base import Model
+from ..model.registry import describe
 from . import _domain, _families, _inputs, _lm, _planarity, _projection, _uncertainty, _zhang
 from ._lm import Index, Mask
 from ._projection import INTRINSICS, Family

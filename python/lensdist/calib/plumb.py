@@ -22,7 +22,6 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.optimize import least_squares
 
-from .._model import Model, check_direction
 from ..camera import Camera
 from ..fitting.fitter import FitResult
 from ..fitting.fitter import identity as _identity
@@ -30,8 +29,9 @@ from ..fitting.fitter import pad as _pad
 from ..fitting.linear import one_blas_thread
 from ..fitting.linear import threads as _threads
 from ..fitting.lm import LM_EVALS_PER_PARAM, LM_TOL
-from ..zoo import model as build_model
-from ..zoo import registry, unknown_model
+from ..model.base import Model, check_direction
+from ..model.registry import model as build_model
+from ..model.registry import registry, unknown_model
 from . import _plumb_families as fam
 from ._plumb_lines import MIN_POINTS, Lines, as_lines, fit_lines, scaled, scaled_jacobian
 

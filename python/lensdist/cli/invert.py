@@ -10,10 +10,10 @@ import sys
 from typing import Any
 
 from .._plotting import check_plot
-from ..brown import Brown
 from ..camera import Camera
 from ..frame import Frame
 from ..inverse_fit import InverseReport, fit_inverse, inverse_report, series_inverse
+from ..model.brown import Brown
 from ..series import series_convergence_radius
 from ..studies.drap_plots import plot_inverse_residuals
 from ._common import add_camera_arg, read_camera

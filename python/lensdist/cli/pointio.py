@@ -15,7 +15,7 @@ from typing import IO, Any, TextIO
 import numpy as np
 
 from .._atomic import OutputError, atomic_write
-from ..info import PointInfo, Status
+from ..model.info import PointInfo, Status
 
 FORMATS = ("csv", "npy", "json")
 

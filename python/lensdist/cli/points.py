@@ -9,9 +9,9 @@ from typing import Any
 import numpy as np
 
 from .._atomic import check_output
-from .._model import DIRECTIONS, Model
-from ..brown import Brown
 from ..camera import Camera
+from ..model.base import DIRECTIONS, Model
+from ..model.brown import Brown
 from ..pixels import distort_pixels, undistort_pixels
 from ._common import (
     MAX_THREADS,

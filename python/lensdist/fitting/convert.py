@@ -7,8 +7,8 @@ from typing import Any
 
 import numpy as np
 
-from .._model import Model, check_direction
 from ..frame import Frame
+from ..model.base import Model, check_direction
 from ..model.family import family_of
 from .fitter import FitResult, fit
 from .minimax import check_criterion, refine_max

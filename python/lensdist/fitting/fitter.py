@@ -24,8 +24,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from .._arrays import as_points
-from .._model import Model, RegistryModel, check_direction
+from ..model.arrays import as_points
+from ..model.base import Model, RegistryModel, check_direction
 from ..model.family import Containment, Family, family_of
 from .linear import algebraic_start, lifted_rational, linear_fit, one_blas_thread, solve, threads
 from .lm import homography_apply, lm, rational_normalized

@@ -18,9 +18,9 @@ from typing import Literal
 import numpy as np
 from numpy.typing import NDArray
 
-from ..brown import Brown
 from ..frame import Frame
-from ..zoo import describe
+from ..model.brown import Brown
+from ..model.registry import describe
 from .linear import lawson, one_blas_thread
 from .linear import solve as _solve  # by this name: the tests watch this module's solves
 from .series import inverse_series, series_convergence_radius

@@ -17,7 +17,7 @@ import scipy.linalg
 from numpy.typing import NDArray
 from threadpoolctl import ThreadpoolController
 
-from .._model import Model
+from ..model.base import Model
 from ..model.family import Family, exponents
 
 #: Below this many points the engine runs on one thread: its workers' spin-wait would

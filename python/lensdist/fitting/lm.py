@@ -17,7 +17,7 @@ import scipy.linalg
 from numpy.typing import NDArray
 from scipy.optimize import least_squares
 
-from .._model import Model
+from ..model.base import Model
 from ..model.family import exponents
 from .linear import lifted_rational, threads, vandermonde
 

@@ -13,8 +13,8 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
-from .._model import Model
-from ..zoo import model as build_model
+from ..model.base import Model
+from ..model.registry import model as build_model
 from .linear import lawson, one_blas_thread, threads
 
 #: What a conversion fit minimizes: "lsq" the RMS error over the frame's grid (D̄, eq. 15),

@@ -21,7 +21,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .. import _core
-from .._arrays import as_coeffs
+from ..model.arrays import as_coeffs
 
 __all__ = [
     "IntPolynomial",

@@ -30,8 +30,8 @@ from typing import Any
 import numpy as np
 
 from .._camera_checks import MAX_SIZE_PX, _terms, frames_pass
-from ..brown import Brown, _browns_like
 from ..camera import Camera, _made_like, _renamed
+from ..model.brown import Brown, _browns_like
 
 #: The largest camera id (COLMAP's camera_t is uint32).
 _MAX_ID = 2**32 - 1

@@ -37,8 +37,8 @@ from typing import Any
 import numpy as np
 
 from .._camera_checks import _terms, frames_pass
-from ..brown import Brown, _browns_like
 from ..camera import Camera, _made_like
+from ..model.brown import Brown, _browns_like
 from ._base import FormatError
 
 _NUMBER = r"[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?"

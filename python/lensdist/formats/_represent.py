@@ -21,11 +21,11 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.optimize import least_squares
 
-from .._model import Model
-from ..brown import Brown
 from ..camera import Camera, fidelity
 from ..fit import check_criterion, one_blas_thread, refine_max
-from ..zoo import model as build_model
+from ..model.base import Model
+from ..model.brown import Brown
+from ..model.registry import model as build_model
 from ._base import NotRepresentable
 
 #: Grid points a representation is fitted on: dense enough that the fit cannot bend

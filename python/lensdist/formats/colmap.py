@@ -142,14 +142,15 @@ from typing import Any
 
 import numpy as np
 
-from .._model import Model
-from ..brown import Brown
 from ..camera import Camera, _renamed
-from ..zoo import model as build_model
-from ..zoo import registry
+from ..model.base import Model
+from ..model.brown import Brown
+from ..model.registry import model as build_model
+from ..model.registry import registry
 from . import _colmap_columns
 from ._base import Format, FormatError, NotRepresentable, Project, ProjectFiles
 from ._fields import DECIMAL, DIGITS, token_count, token_number
+from ._files import file_bytes, read_file
 from ._gc import without_gc
 from ._represent import fit_best
 
@@ -771,7 +772,6 @@ def read_images_binary(path: str | Path) -> list[ColmapImage]:
     uint32 image_id, qvec w x y z and tvec as float64, uint32 camera_id, the name ending in
     NUL, uint64 point count and per point x, y as float64 and uint64 point3D_id —
     ``ReadImagesBinary`` of COLMAP's ``scene/reconstruction_io_binary.cc``)."""
-    from ._io import file_bytes  # (_io imports the format modules)
 
     p = Path(path)
     data = file_bytes(p, None)  # any size, but never a FIFO or a device
@@ -855,7 +855,6 @@ def read_colmap_images(path: str | Path) -> dict[str, str]:
     p = Path(path)
     if p.suffix.lower() == ".bin":
         return {im.name: str(im.camera_id) for im in read_images_binary(p)}
-    from ._io import file_bytes  # (_io imports the format modules)
 
     text = file_bytes(p, None).decode("utf-8-sig", errors="surrogateescape")
     out: dict[str, str] = {}
@@ -925,14 +924,19 @@ def colmap_images_file(model_dir: str | Path) -> Path:
     raise FormatError(d, "no images.txt or images.bin in this COLMAP model folder")
 
 
+def _read_cameras(path: Path, fmt: str) -> dict[str, Camera]:
+    """The cameras file of a model folder, read as ``ld.read_all(path, fmt)`` reads it (this
+    module's own formats: no detection, no registry)."""
+    return read_file(next(f for f in FORMATS if f.name == fmt), path)
+
+
 def colmap_image_cameras(model_dir: str | Path) -> dict[str, Camera]:
     """Image name → its :class:`~lensdist.Camera` for a COLMAP model folder (the one
     holding ``cameras.txt`` or ``cameras.bin``, and ``images.txt`` or ``images.bin``)."""
     d = Path(model_dir)
-    from ._io import read_all
 
     cams_path, fmt = colmap_cameras_file(d)
-    cams = read_all(cams_path, fmt)
+    cams = _read_cameras(cams_path, fmt)
     images_path = colmap_images_file(d)
     out = {}
     for image, cid in read_colmap_images(images_path).items():
@@ -991,7 +995,6 @@ def project_of(path: Path) -> Project | None:
     cameras file with ``images.txt`` or ``images.bin`` beside it, as a project — its
     images by name (a path under the image folder) on their cameras, every camera by id.
     A cameras file alone is a camera file (None)."""
-    from ._io import read_all  # (_io imports the format modules)
 
     d = path if path.is_dir() else path.parent
     if not path.is_dir() and not any((d / n).is_file() for n in ("images.txt", "images.bin")):
@@ -1005,7 +1008,7 @@ def project_of(path: Path) -> Project | None:
         tool="colmap",
         path=path,
         images=colmap_image_cameras(d),
-        cameras=read_all(cams_path, fmt),
+        cameras=_read_cameras(cams_path, fmt),
         # A folder's cameras are in the form COLMAP reads; a file's, its own.
         format=fmt if path.is_dir() else None,
         listing=colmap_images_file(d),

@@ -63,10 +63,10 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
-from .._model import Model
-from ..brown import Brown
 from ..camera import Camera
-from ..zoo import model as build_model
+from ..model.base import Model
+from ..model.brown import Brown
+from ..model.registry import model as build_model
 from ._base import Format, FormatError, NotRepresentable
 from ._fields import shortest as fmt
 from ._fields import value_integer as integer

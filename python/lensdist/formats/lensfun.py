@@ -173,9 +173,10 @@ from xml.sax.saxutils import escape, quoteattr
 import numpy as np
 
 from ..camera import Camera
-from ..zoo import model as build_model
+from ..model.registry import model as build_model
 from ._base import Format, FormatError, NotRepresentable
 from ._fields import shortest, text_number
+from ._files import _text
 from ._gc import without_gc
 from ._represent import _CRITERION, FIT_POINTS, _Fit, _lsq, _start, shared_fit
 
@@ -1092,7 +1093,6 @@ _LOADED: dict[tuple[Any, ...], _Db] = {}
 
 
 def _load_files(db: str | Path, files: list[Path]) -> _Db:
-    from ._io import _text
 
     out = _Db([], [])
     for f in files:

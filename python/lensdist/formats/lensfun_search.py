@@ -35,6 +35,7 @@ from typing import Any
 from xml.etree import ElementTree as ET
 
 from ._base import FormatError
+from ._files import file_bytes, max_file_bytes
 from .lensfun import _crop_score, _db_files, _f32, _norm, _stamp
 
 _PUNCT = set(string.punctuation)
@@ -293,7 +294,6 @@ def _load_files(db: str | Path) -> SearchDb:
     lenses: list[SearchLens] = []
     compat: dict[str, tuple[str, ...]] = {}
     index = 0  # the order read
-    from ._io import file_bytes, max_file_bytes  # (_io imports the format modules)
 
     for f in _db_files(db):
         # As every camera file: a regular file within the size limit (FormatError).

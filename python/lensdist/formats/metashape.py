@@ -88,10 +88,11 @@ from xml.etree.ElementTree import Element, ParseError, TreeBuilder
 import defusedxml
 import defusedxml.ElementTree as SafeET
 
-from ..brown import Brown
 from ..camera import Camera
+from ..model.brown import Brown
 from ._base import Format, FormatError, NotRepresentable, Project, distinct_cameras
 from ._fields import shortest, text_number, text_positive_integer
+from ._files import _text
 from ._represent import exactly, fit_camera
 
 CONVENTION = "metashape"
@@ -438,7 +439,6 @@ def metashape_image_cameras(path: str | Path) -> dict[str, Camera]:
     """Every image of a Metashape project's `cameras.xml` → its sensor's camera (images
     whose sensor has no readable calibration are left out). Labels used by more than one
     image become "label (id)"."""
-    from ._io import _text
 
     p = Path(path)
     doc, cams, ids = _project(_text(p), p)

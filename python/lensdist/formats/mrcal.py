@@ -54,9 +54,9 @@ from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
-from .._model import Model
-from ..brown import Brown
 from ..camera import Camera
+from ..model.base import Model
+from ..model.brown import Brown
 from ._base import Format, FormatError, NotRepresentable
 from ._fields import shortest as fmt
 from ._fields import value_integer as integer

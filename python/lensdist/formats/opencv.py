@@ -91,11 +91,11 @@ from typing import Any
 import numpy as np
 import yaml
 
-from .._model import Model
-from ..brown import OPENCV_LENGTHS, Brown
 from ..camera import Camera
+from ..model.base import Model
+from ..model.brown import OPENCV_LENGTHS, Brown
 from ..model.family import names_where
-from ..zoo import model as build_model
+from ..model.registry import model as build_model
 from . import _opencv_plain
 from ._base import Format, FormatError, NotRepresentable
 from ._fields import shortest, value_integer, value_number, value_numbers

@@ -83,10 +83,10 @@ from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
-from .._model import Model
-from ..brown import Brown
 from ..camera import Camera
-from ..zoo import model as build_model
+from ..model.base import Model
+from ..model.brown import Brown
+from ..model.registry import model as build_model
 from ._base import Format, FormatError, NotRepresentable
 from ._represent import fit_best
 

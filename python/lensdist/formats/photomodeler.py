@@ -64,11 +64,12 @@ from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
-from ..brown import Brown
 from ..camera import Camera
+from ..model.brown import Brown
 from ._base import Format, FormatError, NotRepresentable
 from ._fields import shortest as fmt
 from ._fields import text_number as number
+from ._files import _text
 from ._represent import exactly, fit_camera
 from .metashape import brown_of
 
@@ -228,7 +229,6 @@ def _sized_read(text: str, path: Path, size: tuple[int, int]) -> dict[str, Camer
 def read_report(path: str | Path, image_size: tuple[int, int] | None = None) -> dict[str, Camera]:
     """Every camera of a PhotoModeler report; ``image_size`` = (W, H) pixels supplies what
     PhotoModeler's report leaves out (it overrides an `Image size:` line)."""
-    from ._io import _text
 
     p = Path(path)
     if image_size is not None:

@@ -54,10 +54,11 @@ from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
-from ..brown import Brown
 from ..camera import Camera
+from ..model.brown import Brown
 from ._base import Format, FormatError, NotRepresentable, Project, distinct_cameras
 from ._fields import shortest, text_number, text_numbers, text_positive_integer
+from ._files import _text, file_bytes, max_file_bytes
 from ._represent import exactly, fit_camera
 from .metashape import brown_of
 
@@ -101,8 +102,6 @@ def _sibling_size(path: Path) -> tuple[int, int] | None:
         return None
     prefix = stem[: stem.index(CAM_SUFFIX)]
     for sib in sorted(path.parent.glob(f"{prefix}{TXT_SUFFIX}*.txt")):
-        from ._io import file_bytes, max_file_bytes  # (_io imports the format modules)
-
         try:
             # The same guard as the file read: a regular file within the size limit.
             text = file_bytes(sib, max_file_bytes()).decode("utf-8", errors="replace")
@@ -260,7 +259,6 @@ def _read_txt(text: str, path: Path) -> dict[str, Camera]:
 
 def pix4d_image_cameras(path: str | Path) -> dict[str, Camera]:
     """Every image of a `calibrated_camera_parameters.txt` → its camera."""
-    from ._io import _text
 
     p = Path(path)
     return dict(_txt_images(_text(p), p))

@@ -27,9 +27,9 @@ from typing import Literal, overload
 import numpy as np
 from numpy.typing import NDArray
 
-from .._model import Affine
 from ..camera import Camera
-from ..zoo import describe
+from ..model.base import Affine
+from ..model.registry import describe
 
 Map = NDArray[np.float32]
 

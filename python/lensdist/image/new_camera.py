@@ -32,8 +32,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..camera import Camera
-from ..info import PointInfo
-from ..zoo import describe
+from ..model.info import PointInfo
+from ..model.registry import describe
 
 FITS = ("crop", "full", "same")
 _TAU = 2 * math.pi

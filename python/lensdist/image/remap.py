@@ -18,8 +18,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .. import _core
-from .._arrays import resolve_threads
 from ..camera import Camera
+from ..model.arrays import resolve_threads
 from .maps import MapInfo, _affine_map, _compose, _target
 
 INTERPOLATIONS = ("nearest", "bilinear", "bicubic", "lanczos3")

@@ -33,6 +33,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .. import _core
+from .names import unknown_model
 
 #: Maps a contained family's parameters into the containing family's.
 Embed = Callable[[NDArray[np.float64]], NDArray[np.float64]]
@@ -549,9 +550,6 @@ def family_of(name: str, what: str = "") -> Family:
     """The family ``name``; an unknown name is a ``ValueError`` (prefixed by ``what``)."""
     fam = families().get(name)
     if fam is None:
-        # Imported here: the registry lookups import Brown, which reads this table.
-        from ..zoo import unknown_model
-
         raise unknown_model(name, what)
     return fam
 

@@ -14,10 +14,10 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from ..brown import Brown
 from ..fitting.inverse import fit_inverse, inverse_report, series_inverse
 from ..fitting.series import inverse_series, series_convergence_radius
 from ..frame import Frame
+from ..model.brown import Brown
 
 # ----------------------------------------------------------------------- the paper's data
 

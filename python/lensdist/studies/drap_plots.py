@@ -6,9 +6,9 @@ from __future__ import annotations
 import numpy as np
 
 from .._plotting import _pyplot, save
-from ..brown import Brown
 from ..fitting.inverse import _round_trip, inverse_report
 from ..frame import Frame
+from ..model.brown import Brown
 
 #: Grid of the residual maps: enough to show the corner structure, quick to draw.
 MAP_GRID = (241, 161)

@@ -31,7 +31,7 @@ from numpy.typing import NDArray
 
 from ..fitting.fitter import fit
 from ..model.family import exponents as _exponents
-from ..zoo import model
+from ..model.registry import model
 
 #: Sec. 3.1: the image and its centre of distortion.
 IMAGE = (1761, 1174)

@@ -17,8 +17,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..brown import Brown
 from ..fitting.fitter import fit
+from ..model.brown import Brown
 from .mallon import grid
 
 #: Distortion levels (k1; k2 = k1 / 2): mild and strong barrel, pincushion.

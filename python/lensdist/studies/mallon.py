@@ -19,8 +19,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from ..brown import Brown
 from ..fitting.fitter import fit
+from ..model.brown import Brown
 
 #: The grid: 21 × 21 points on [−0.5, 0.5]², 80 of them on the perimeter.
 GRID = 21
