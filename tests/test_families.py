@@ -3,7 +3,6 @@ from the Rust registry's count rules and the Python facts, that every module ask
 of branching on names — and a model that only the table knows fits and converts."""
 
 import importlib
-import sys
 
 import numpy as np
 import pytest
@@ -57,7 +56,7 @@ def test_the_table_holds_the_counts_each_module_had():
     assert fams["polynomial"].count(3) == 20 and fams["rational"].count(2) == 18
     assert fams["ma8"].count(0) == 3 and fams["unified"].count(0) == 1
     # ld.fit's, calibration's and the formats' old tables, now read from it.
-    fit_module = sys.modules["lensdist.fit"]
+    fit_module = importlib.import_module("lensdist.fit")
     assert fit_module.LINEAR == {
         "radial",
         "polynomial",
@@ -167,10 +166,10 @@ def test_register_refuses_what_it_cannot_build(alias):
 
 
 def test_the_old_module_paths_are_the_new_modules():
-    assert sys.modules["lensdist.convert"] is lensdist.fitting.convert
-    assert sys.modules["lensdist.inverse_fit"] is lensdist.fitting.inverse
-    assert sys.modules["lensdist.series"] is lensdist.fitting.series
-    fit_module = sys.modules["lensdist.fit"]
+    assert importlib.import_module("lensdist.convert") is lensdist.fitting.convert
+    assert importlib.import_module("lensdist.inverse_fit") is lensdist.fitting.inverse
+    assert importlib.import_module("lensdist.series") is lensdist.fitting.series
+    fit_module = importlib.import_module("lensdist.fit")
     assert fit_module._build is lensdist.fitting.fitter.build
     assert fit_module.fit is ld.fit is lensdist.fitting.fitter.fit
     # ld.* unchanged: the file conversion and the model constructor are functions.

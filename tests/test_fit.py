@@ -4,7 +4,7 @@ contain, and refusing underdetermined fits. The papers' tables are in test_studi
 
 from __future__ import annotations
 
-import sys
+import importlib
 
 import numpy as np
 import pytest
@@ -14,7 +14,8 @@ from _fixtures import LEFT_D_TYPED, LEFT_K_TYPED
 import lensdist as ld
 from lensdist.studies import grompone, mallon
 
-fit_module = sys.modules["lensdist.fit"]  # ``lensdist.fit`` the attribute is the function
+# ``lensdist.fit`` the attribute is the function: the module is imported by its name.
+fit_module = importlib.import_module("lensdist.fit")
 
 U = grompone.grid()  # 5104 points of the 1761 × 1174 image (Sec. 3.1)
 C = grompone.CENTER

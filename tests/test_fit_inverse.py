@@ -3,8 +3,8 @@
 
 from __future__ import annotations
 
+import importlib
 import math
-import sys
 
 import numpy as np
 import pytest
@@ -15,8 +15,8 @@ from threadpoolctl import threadpool_info
 import lensdist as ld
 from lensdist.studies import drap
 
-fit_module = sys.modules["lensdist.fit"]
-inverse_fit_module = sys.modules["lensdist.inverse_fit"]
+fit_module = importlib.import_module("lensdist.fit")
+inverse_fit_module = importlib.import_module("lensdist.inverse_fit")
 
 D700_FRAME = drap.d700_frame()  # Sec. 4.2: 36 × 24 mm, pixel 0.008459 mm
 

@@ -98,3 +98,78 @@ def test_the_model_layers_old_paths_are_its_modules() -> None:
             f"lensdist.model.{new}"
         )
     assert ld.Brown is importlib.import_module("lensdist.model.brown").Brown
+
+
+#: The old module paths, kept as aliases for one release: nothing in lensdist needs them
+#: (``lensdist.fit`` and ``lensdist.convert`` are imported by ``lensdist/__init__`` only to
+#: keep ``ld.fit`` and ``ld.convert`` the functions: see the next test).
+OLD_PATHS = (
+    "_model",
+    "brown",
+    "zoo",
+    "info",
+    "_arrays",
+    "inverse_fit",
+    "series",
+    "pointio",
+    "plots",
+)
+
+_FRESH = """
+import sys, numpy as np, lensdist as ld
+m = ld.Brown.from_opencv([-0.2, 0.05, 0.001, 0.0005, 0.0])
+xy = np.random.default_rng(0).uniform(-0.5, 0.5, (200, 2))
+for family, order in (("brown", 2), ("radial", 3), ("division", 2)):
+    r = ld.fit(family, xy, m.distort(xy), order=order)
+    assert np.isfinite(r.max_error) and r.max_error < 1e-2, family
+cam = ld.Camera(size=(640, 480), fx=500.0, fy=500.0, cx=319.5, cy=239.5, model=m)
+assert ld.convert(cam, "colmap", max_points=2000).exact
+old = [n for n in {old!r} if "lensdist." + n in sys.modules]
+print(",".join(old))
+"""
+
+
+def test_lensdist_needs_none_of_its_old_paths() -> None:
+    """In a fresh interpreter, fits (a Brown one made through the family table), a
+    conversion and the imports they need load no alias module: a fit of "brown" once
+    looked its class up as sys.modules["lensdist.brown"], there only when a caller had
+    imported the old path, and failed with KeyError in a plain program."""
+    import subprocess
+    import sys
+
+    from _fixtures import PACKAGE_ROOT
+
+    code = _FRESH.format(old=OLD_PATHS)
+    env = {"PYTHONPATH": str(PACKAGE_ROOT), "PATH": "/usr/bin:/bin"}
+    out = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=300
+    )
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert out.stdout.strip() == ""
+
+
+def test_old_paths_named_like_functions_leave_the_functions() -> None:
+    """``import lensdist.fit`` / ``lensdist.convert`` (the old module paths) in a fresh
+    interpreter: ``ld.fit`` and ``ld.convert`` are still the functions."""
+    import subprocess
+    import sys
+
+    from _fixtures import PACKAGE_ROOT
+
+    code = (
+        "import importlib, lensdist as ld\n"
+        "for n in ('fit', 'convert', 'model.family', 'series', 'inverse_fit'):\n"
+        "    importlib.import_module('lensdist.' + n)\n"
+        "import lensdist.fit, lensdist.convert\n"
+        "print(ld.fit.__module__, ld.convert.__module__, ld.model.__module__)\n"
+    )
+    env = {"PYTHONPATH": str(PACKAGE_ROOT), "PATH": "/usr/bin:/bin"}
+    out = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=300
+    )
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert out.stdout.split() == [
+        "lensdist.fitting.fitter",
+        "lensdist.formats._io",
+        "lensdist.model.registry",
+    ]

@@ -8,6 +8,13 @@
 from __future__ import annotations
 
 from . import _core
+
+# lensdist.fit and lensdist.convert, the old module paths (aliases of lensdist.fitting's
+# modules for one release, issue #22), share their names with ld.fit and ld.convert, the
+# functions: imported here first, so that the functions bound below stay the package's
+# attributes (a submodule's first import, later, would rebind the name to the module).
+from . import convert as _convert_path  # noqa: F401
+from . import fit as _fit_path  # noqa: F401
 from .calib import (
     Calibration,
     Detection,
@@ -22,8 +29,16 @@ from .calib import (
     target_points,
 )
 from .camera import Camera, Fidelity, fidelity
-from .convert import Conversion, convert_model
-from .fit import FitResult, fit
+from .fitting.convert import Conversion, convert_model
+from .fitting.fitter import FitResult, fit
+from .fitting.inverse import InverseReport, fit_inverse, inverse_report, series_inverse
+from .fitting.series import (
+    IntPolynomial,
+    SymbolicSeries,
+    inverse_series,
+    inverse_series_symbolic,
+    series_convergence_radius,
+)
 from .formats import FormatError, NotRepresentable
 from .formats._io import CameraConversion, FormatInfo, convert, formats, read, read_all, write
 from .formats.colmap import colmap_image_cameras, read_colmap_images
@@ -34,19 +49,11 @@ from .image.batch import BatchResult, distort_images, undistort_images
 from .image.files import ImageFileError, ImageMeta, read_image, write_image
 from .image.lensfun_photos import LensfunChoice, LensfunPhotos, lensfun_photo_camera
 from .image.new_camera import ValidRegion, new_camera
-from .inverse_fit import InverseReport, fit_inverse, inverse_report, series_inverse
 from .model.base import Model, RegistryModel
 from .model.brown import Brown
 from .model.info import PointInfo, Status
 from .model.registry import ModelInfo, model, registry
 from .pixels import distort_pixels, undistort_pixels
-from .series import (
-    IntPolynomial,
-    SymbolicSeries,
-    inverse_series,
-    inverse_series_symbolic,
-    series_convergence_radius,
-)
 
 __version__ = "0.1.0"
 

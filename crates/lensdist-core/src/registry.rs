@@ -182,17 +182,7 @@ pub trait DynModel: Send + Sync {
     ) -> usize;
     /// [`remap::remap_fused`]: `bufs`' source resampled at this model's map of every
     /// output pixel, computed chunk by chunk; returns the number of pixels with no source.
-    #[allow(clippy::too_many_arguments)]
-    fn remap_fused(
-        &self,
-        kind: &MapKind,
-        frame: &AffinePair,
-        bufs: Buffers<'_>,
-        width: usize,
-        height: usize,
-        how: &Resample,
-        threads: usize,
-    ) -> usize;
+    fn remap_fused(&self, map: &MapSpec, bufs: Buffers<'_>, how: &Resample, threads: usize) -> usize;
 }
 
 struct Erased<M>(M);
@@ -260,23 +250,8 @@ impl<M: Model> DynModel for Erased<M> {
     ) -> usize {
         maps::map_image(&self.0, width, height, kind, frame, out, threads)
     }
-    fn remap_fused(
-        &self,
-        kind: &MapKind,
-        frame: &AffinePair,
-        bufs: Buffers<'_>,
-        width: usize,
-        height: usize,
-        how: &Resample,
-        threads: usize,
-    ) -> usize {
-        let map = MapSpec {
-            kind: *kind,
-            affine: *frame,
-            width,
-            height,
-        };
-        remap::remap_fused_any(&self.0, &map, bufs, how, threads)
+    fn remap_fused(&self, map: &MapSpec, bufs: Buffers<'_>, how: &Resample, threads: usize) -> usize {
+        remap::remap_fused_any(&self.0, map, bufs, how, threads)
     }
     fn jacobian_point_dual(&self, pts: &[f64], out: &mut [f64]) {
         let dp = crate::model::lift::<2>(self.0.params());

@@ -6,7 +6,7 @@
 
 use lensdist_core::affine::{Affine, AffinePair};
 use lensdist_core::{
-    remap, Border, Buffers, Image, Interpolation, InverseOptions, MapKind, Resample, Sample, REGISTRY,
+    remap, remap::MapSpec, Border, Buffers, Image, Interpolation, InverseOptions, MapKind, Resample, Sample, REGISTRY,
 };
 
 /// f32 arithmetic on values up to ~1e3 with up to 36 taps.
@@ -328,7 +328,13 @@ fn fused_equals_map_then_remap_for_every_model() {
                 assert_eq!(n_map, n_nan, "{} {}", entry.name, ex.label);
                 for threads in [1, 2] {
                     let mut got = vec![0u8; w * h * 3];
-                    let n = m.remap_fused(&kind, &fr, Buffers::U8(src, &mut got), w, h, &hw, threads);
+                    let spec = MapSpec {
+                        kind,
+                        affine: fr,
+                        width: w,
+                        height: h,
+                    };
+                    let n = m.remap_fused(&spec, Buffers::U8(src, &mut got), &hw, threads);
                     let label = format!("{} {} {kind:?} threads={threads}", entry.name, ex.label);
                     assert_eq!(n, n_map, "{label}");
                     assert!(got == want, "{label}: fused differs from map + remap");

@@ -172,17 +172,7 @@ pub fn remap_fused<'py>(
         ($a:expr, $variant:ident, $t:ty) => {{
             let img = view(&$a)?;
             let (arr, buf) = output::<$t>(py, width, height, img.channels())?;
-            let n = run_kernel(py, || {
-                model.remap_fused(
-                    &map.kind,
-                    &map.affine,
-                    Buffers::$variant(img, buf),
-                    width,
-                    height,
-                    how,
-                    threads,
-                )
-            })?;
+            let n = run_kernel(py, || model.remap_fused(map, Buffers::$variant(img, buf), how, threads))?;
             Ok((arr.into_any().unbind(), n))
         }};
     }

@@ -13,7 +13,7 @@ from typing import Any
 
 from .._atomic import atomic_write, check_output
 from ..camera import Camera
-from ..fit import CRITERIA
+from ..fitting.minimax import CRITERIA
 from ..formats import get, table
 from ..formats._io import CameraConversion, convert, dumps
 from ._common import CliError, add_image_size_arg, input_files, say

@@ -11,10 +11,10 @@ from typing import Any
 
 from .._plotting import check_plot
 from ..camera import Camera
+from ..fitting.inverse import InverseReport, fit_inverse, inverse_report, series_inverse
+from ..fitting.series import series_convergence_radius
 from ..frame import Frame
-from ..inverse_fit import InverseReport, fit_inverse, inverse_report, series_inverse
 from ..model.brown import Brown
-from ..series import series_convergence_radius
 from ..studies.drap_plots import plot_inverse_residuals
 from ._common import add_camera_arg, read_camera
 

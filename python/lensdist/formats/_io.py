@@ -16,7 +16,7 @@ from .._camera_checks import (
     MAX_TERM,
 )
 from ..camera import Camera, Fidelity, fidelity
-from ..fit import check_criterion
+from ..fitting.minimax import check_criterion
 from . import get, table
 from ._base import Format, FormatError, NotRepresentable
 from ._extras import dropped_fields

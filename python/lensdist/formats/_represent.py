@@ -22,7 +22,8 @@ from numpy.typing import NDArray
 from scipy.optimize import least_squares
 
 from ..camera import Camera, fidelity
-from ..fit import check_criterion, one_blas_thread, refine_max
+from ..fitting.linear import one_blas_thread
+from ..fitting.minimax import check_criterion, refine_max
 from ..model.base import Model
 from ..model.brown import Brown
 from ..model.registry import model as build_model

@@ -341,9 +341,9 @@ def _rational_contains(order: int) -> list[Containment]:
 
 
 def _brown(theta: NDArray[np.float64], direction: str) -> Any:
-    # Not imported at the top: ``lensdist.brown`` reads this table for its inferred
+    # Not imported at the top: ``lensdist.model.brown`` reads this table for its inferred
     # layouts. An import statement here would cost each LM step ~1 µs; this is a lookup.
-    brown = sys.modules["lensdist.brown"]
+    brown = sys.modules["lensdist.model.brown"]  # (imported by lensdist itself)
     return brown.Brown(k=theta[:-2].tolist(), p=theta[-2:].tolist(), direction=direction)
 
 
