@@ -16,6 +16,7 @@ from numpy.typing import NDArray
 from ..camera import Camera
 from ..fitting.linear import one_blas_thread
 from ..model.base import Model
+from ..model.family import family_of
 from ..model.registry import describe
 from . import _domain, _families, _inputs, _lm, _planarity, _projection, _uncertainty, _zhang
 from ._lm import Index, Mask
@@ -88,7 +89,8 @@ def parse_model(spec: str) -> tuple[str, dict[str, int] | None]:
     name, _, groups = spec.partition(":")
     _families.check_family(name)
     if not groups:
-        return (name, dict(_families.DEFAULT_LAYOUTS["brown"])) if name == "brown" else (name, None)
+        alone = family_of(name, "calibrate").spec_layout
+        return (name, None if alone is None else dict(alone))
     pos, layout = 0, {}
     for m in _SPEC.finditer(groups):
         if m.start() != pos:
@@ -502,7 +504,8 @@ def calibrate(
             except ValueError:
                 continue  # the start has no undistorted position for a view's points
             starts.append(_lm.State(np.concatenate([a0[: len(INTRINSICS)], t]), r2, t2))
-        if fam.name == "brown" and fam.layout.get("d", 0) and fam.layout.get("k", 0):
+        rational = fam.layout.get("d", 0) and fam.layout.get("k", 0)
+        if rational and family_of(fam.name, "calibrate").rational_eucm_start:
             eucm = _eucm_start(objs, imgs, size, skew, free, fam, theta)
             if eucm is not None:
                 starts.append(eucm)

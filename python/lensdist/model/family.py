@@ -129,6 +129,12 @@ class Family:
     wide_lead: tuple[float, ...] = ()
     #: Calibration runs each start to convergence (the double sphere's close minima).
     converge_all: bool = False
+    #: The layout a model spec of the family's name alone means (``lensdist calibrate
+    #: --model brown``: OpenCV's five coefficients); ``None``: ``default_layout`` at the fit.
+    spec_layout: Mapping[str, int] | None = None
+    #: Calibration also starts a layout with numerator and denominator terms from an
+    #: EUCM fit of the views (Brown with OpenCV's rational terms, ``calibrate._eucm_start``).
+    rational_eucm_start: bool = False
     #: A field of view a polynomial in r (Brown) does not follow: format conversions fit
     #: a fisheye target where the format has one.
     wide: bool = False
@@ -448,6 +454,8 @@ _FACTS: dict[str, dict[str, Any]] = {
         make=_brown,
         contains=_brown_contains,
         default_layout={"k": 3, "p": 2},
+        spec_layout={"k": 3, "p": 2},
+        rational_eucm_start=True,
     ),
     "kannala_brandt": dict(default_order=4, linear=True, default_layout={"k": 4}, wide=True),
     "ma0": dict(linear=True, contains=_fixed(("ma2", 0, lambda k: np.array([k[0], 0.0])))),
