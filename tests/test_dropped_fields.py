@@ -90,3 +90,29 @@ def test_mrcal_extrinsics_are_dropped_by_other_formats_only() -> None:
     assert ld.convert(cam, "mrcal", max_points=SAMPLES).dropped == ()
     ref = ld.read(DATA_FORMATS / "mrcal" / "reference.opencv4.cameramodel")
     assert ld.convert(ref, "opencv-yaml", max_points=SAMPLES).dropped == ()
+
+
+def test_the_sample_camera_in_code_and_in_its_file(
+    left_camera: ld.Camera, formats_data: Path
+) -> None:
+    """OpenCV's sample camera made in code (conftest's fixture) has no other fields: a
+    conversion drops nothing. Read from OpenCV's own file, the same camera comes with the
+    calibration's record (board, frames, per-view errors and poses), which COLMAP drops."""
+    assert ld.convert(left_camera, "colmap", max_points=SAMPLES).dropped == ()
+    read = ld.read(formats_data / "opencv" / "left_intrinsics.yml")
+    assert read == ld.Camera(**{**_fields(left_camera), "name": read.name})
+    assert ld.convert(read, "colmap", max_points=SAMPLES).dropped == (
+        "nframes",
+        "board_width",
+        "board_height",
+        "square_size",
+        "aspectRatio",
+        "flags",
+        "avg_reprojection_error",
+        "per_view_reprojection_errors",
+        "extrinsic_parameters",
+    )
+
+
+def _fields(c: ld.Camera) -> dict[str, object]:
+    return {k: getattr(c, k) for k in ("size", "fx", "fy", "cx", "cy", "model")}
