@@ -10,9 +10,12 @@ of the same fact for those. Test files already import each other this way (pytes
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import lensdist as ld
+from lensdist.formats import FormatError
 
 #: The repository root, ``tests/`` and the files beside the tests.
 ROOT = Path(__file__).resolve().parent.parent
@@ -65,3 +68,12 @@ def left_camera(**kw) -> ld.Camera:
     """The sample camera at the file's full precision; ``kw`` goes to ``ld.Camera``."""
     fx, fy, cx, cy = LEFT_K
     return ld.Camera(LEFT_SIZE, fx, fy, cx, cy, model=ld.Brown.from_opencv(LEFT_D), **kw)
+
+
+def answer_or_error(read: Callable[[], Any]) -> Any:
+    """``read()``'s answer, or its ``FormatError`` as text: what two ways of reading one
+    file are compared by (the same cameras, or the same words naming file, line, field)."""
+    try:
+        return read()
+    except FormatError as e:
+        return f"FormatError: {e}"

@@ -13,13 +13,13 @@ from typing import Any
 
 import numpy as np
 import pytest
+from _fixtures import answer_or_error
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import lensdist as ld
 from lensdist._camera_checks import MAX_TERM, frames_pass
 from lensdist.formats import _colmap_columns, colmap
-from lensdist.formats._base import FormatError
 
 DATA = Path(__file__).parent / "data" / "formats" / "colmap"
 
@@ -41,16 +41,9 @@ def one_at_a_time() -> Iterator[None]:
 
 def both(read: Callable[[], Any]) -> tuple[Any, Any]:
     """``read()`` as it is and one camera at a time: each a result or the error's text."""
-
-    def run() -> Any:
-        try:
-            return read()
-        except FormatError as e:
-            return f"FormatError: {e}"
-
-    fast = run()
+    fast = answer_or_error(read)
     with one_at_a_time():
-        slow = run()
+        slow = answer_or_error(read)
     return fast, slow
 
 

@@ -9,6 +9,7 @@ from pathlib import Path
 
 import pytest
 from _fixtures import DATA_FORMATS
+from test_outputs import OPENCV_EXTRAS
 
 import lensdist as ld
 from lensdist.cli import main
@@ -101,17 +102,8 @@ def test_the_sample_camera_in_code_and_in_its_file(
     assert ld.convert(left_camera, "colmap", max_points=SAMPLES).dropped == ()
     read = ld.read(formats_data / "opencv" / "left_intrinsics.yml")
     assert read == ld.Camera(**{**_fields(left_camera), "name": read.name})
-    assert ld.convert(read, "colmap", max_points=SAMPLES).dropped == (
-        "nframes",
-        "board_width",
-        "board_height",
-        "square_size",
-        "aspectRatio",
-        "flags",
-        "avg_reprojection_error",
-        "per_view_reprojection_errors",
-        "extrinsic_parameters",
-    )
+    assert ld.convert(read, "colmap", max_points=SAMPLES).dropped == tuple(OPENCV_EXTRAS)
+    assert OPENCV_EXTRAS[0] == "nframes" and len(OPENCV_EXTRAS) == 9
 
 
 def _fields(c: ld.Camera) -> dict[str, object]:

@@ -11,6 +11,7 @@ from typing import Any
 
 import numpy as np
 import pytest
+from _fixtures import answer_or_error
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -223,14 +224,8 @@ def both_ways(text: str, tmp_path: Path) -> tuple[Any, Any]:
     p = tmp_path / "cams.yml"
     p.write_text(text)
 
-    def run(f: Any) -> Any:
-        try:
-            return f()
-        except FormatError as e:
-            return f"FormatError: {e}"
-
-    fast = run(lambda: opencv._read_yaml(text, p))
-    slow = run(lambda: opencv.cameras_from_storage(parsed(text, p), p, "opencv-yaml"))
+    fast = answer_or_error(lambda: opencv._read_yaml(text, p))
+    slow = answer_or_error(lambda: opencv.cameras_from_storage(parsed(text, p), p, "opencv-yaml"))
     return fast, slow
 
 

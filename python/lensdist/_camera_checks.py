@@ -301,4 +301,4 @@ def frames_pass(
             for j, p in enumerate(powers):
                 size_at_corner = np.abs(params[:, j]) * r ** float(-p)
                 ok &= size_at_corner <= MAX_TERM * (1 - _ARRAY_MARGIN)
-    return ok & np.isfinite(r)
+    return ok  # (a NaN r fails the range test above)

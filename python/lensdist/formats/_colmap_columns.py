@@ -33,14 +33,19 @@ from .._camera_checks import MAX_SIZE_PX, _terms, frames_pass
 from ..camera import Camera, _made_like, _renamed
 from ..model.brown import Brown, _browns_like
 
-#: The largest camera id (COLMAP's camera_t is uint32).
-_MAX_ID = 2**32 - 1
+#: COLMAP's camera_t is uint32 (``util/types.h``), in cameras.txt and cameras.bin alike;
+#: 0 is a legal id (pycolmap reads it) — only uint32's maximum is COLMAP's invalid id.
+#: (``colmap.MAX_ID``: both readers use this one.)
+MAX_ID = 2**32 - 1
 #: Text read per block: ~30,000 rows of cameras.txt, whose tokens take ~25 MB.
 BLOCK_BYTES = 1 << 21
 #: Rows made per chunk once checked: their lists take ~10 MB.
 CHUNK_ROWS = 1 << 15
-#: The most distinct rows kept to share among the rows that repeat them (as the other
-#: reader's MAX_SHARED): a project with one camera per image repeats a few.
+#: The most distinct rows (and distortion models) a reader keeps to share among cameras:
+#: a project with one camera per image repeats a few intrinsics many times, and the first
+#: thousands of distinct rows are all a file of such repeats has; past them each camera is
+#: made on its own, and the memory of the cache stays bounded. (``colmap.MAX_SHARED``:
+#: both readers use this one.)
 MAX_SHARED = 4096
 
 #: make(model, size, values, name, source): the constructor's camera of one row.
@@ -85,24 +90,18 @@ class NotPlain(Exception):
     """The file is not one this path reads; the one-at-a-time reader reads it."""
 
 
-#: COLMAP model → the columns of its extra parameters (after the focal length and
-#: principal point) that make Brown's k, d (denominator) and p groups, as
-#: colmap.distortion_model makes them; the core's parameter order is k, d, p.
-#: FULL_OPENCV is two layouts: k4..k6 all 0 reads as OpenCV's 5-coefficient model.
-_BROWN: dict[str, tuple[tuple[int, ...], tuple[int, ...], tuple[int, ...]]] = {
-    "SIMPLE_RADIAL": ((0,), (), ()),
-    "RADIAL": ((0, 1), (), ()),
-    "OPENCV": ((0, 1), (), (2, 3)),
-    "FULL_OPENCV": ((0, 1, 4), (5, 6, 7), (2, 3)),
-    "BROWN_CONRADY": ((0, 1, 2), (), (3, 4)),
-}
-_PINHOLE = {"SIMPLE_PINHOLE", "PINHOLE"}
-MODELS = _PINHOLE | set(_BROWN)
+#: (k, d, p): the columns of a COLMAP model's extra parameters (after the focal length and
+#: principal point) that make Brown's groups, in the core's order — ``ColmapModel.
+#: brown_columns``, which ``colmap.distortion_model`` itself gives; ``None`` for a model
+#: this path does not make.
+Columns = tuple[tuple[int, ...], tuple[int, ...], tuple[int, ...]]
 
 
-def _layouts(model: str, extra: Any) -> list[tuple[Any, tuple[tuple[int, ...], ...]]]:
-    """(rows, (k, d, p) columns) of each Brown layout among the rows' extra parameters."""
-    k, d, p = _BROWN.get(model, ((), (), ()))
+def _layouts(cols: Columns, extra: Any) -> list[tuple[Any, tuple[tuple[int, ...], ...]]]:
+    """(rows, (k, d, p) columns) of each Brown layout among the rows' extra parameters: a
+    denominator whose terms are all 0 is none (``colmap.distortion_model``'s FULL_OPENCV
+    with k4 = k5 = k6 = 0, OpenCV's 5-coefficient model)."""
+    k, d, p = cols
     everything = np.arange(len(extra))
     if not d:
         return [(everything, (k, d, p))]
@@ -127,6 +126,7 @@ def _tuples(rows: list[list[float]], cols: tuple[int, ...]) -> Iterator[tuple[fl
 def cameras(
     model: str,
     single_focal: bool,
+    columns: Columns | None,
     names: Sequence[str],
     sizes: Sequence[tuple[int, int]],
     values: Any,
@@ -138,7 +138,7 @@ def cameras(
     origin, each row's name, (width, height) and text (``source(model, values, size,
     text)`` makes its source), ``make`` the constructor's camera of a row (which raises
     for a row no camera can be)."""
-    if model not in MODELS:
+    if columns is None:
         raise NotPlain(model)
     v = np.asarray(values, np.float64)
     if not np.isfinite(v).all():
@@ -158,7 +158,7 @@ def cameras(
         return make(model, sizes[i], row, names[i], source(model, row, sizes[i], texts[i]))
 
     # One prototype (made by the constructor) and one array check per layout.
-    for rows, (kc, dc, pc) in _layouts(model, extra):
+    for rows, (kc, dc, pc) in _layouts(columns, extra):
         proto = constructed(int(rows[0]))
         out[int(rows[0])] = proto
         rest = rows[1:]
@@ -170,7 +170,8 @@ def cameras(
             want = {"k": len(kc), "d": len(dc), "p": len(pc), "s": 0, "tilt": 0}
             if not isinstance(m, Brown) or m.layout() != want:
                 raise NotPlain(model)
-            terms = _terms(m)[0], tuple(p for p, _ in _terms(m)[1])
+            top, by_power = _terms(m)
+            terms = top, tuple(p for p, _ in by_power)
         params = extra[rest][:, [*kc, *dc, *pc]]
         ok = frames_pass((w[rest], h[rest]), fx[rest], fy[rest], cx[rest], cy[rest], terms, params)
         for i in rest[~ok].tolist():
@@ -290,7 +291,7 @@ def read_text(text: str, table: Mapping[str, Any], make: Make) -> dict[str, Came
         if any(len(h) != 2 for h in heads):
             raise NotPlain("line")
         ids = _digits([h[0] for h in heads], 10)
-        if max(ids, default=0) > _MAX_ID:
+        if max(ids, default=0) > MAX_ID:
             raise NotPlain("id")
         keys = list(map(str, ids))
         n = len(out)
@@ -357,6 +358,7 @@ def _text_rows(
         made = cameras(
             name,
             table[name].single_focal,
+            table[name].brown_columns,
             [names[i] for i in rows],
             [wh[i] for i in rows],
             values,
@@ -421,6 +423,7 @@ def read_binary(data: bytes, table_by_id: Mapping[int, Any], make: Make) -> dict
     made = cameras(
         cm.name,
         cm.single_focal,
+        cm.brown_columns,
         names,
         wh,
         a["p"][distinct],

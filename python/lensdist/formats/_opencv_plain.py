@@ -27,6 +27,7 @@ reads fixtures and mutated texts both ways and compares the trees and the camera
 
 from __future__ import annotations
 
+import functools
 import itertools
 import re
 from collections.abc import Callable
@@ -38,10 +39,12 @@ import numpy as np
 
 from .._camera_checks import _terms, frames_pass
 from ..camera import Camera, _made_like
-from ..model.brown import Brown, _browns_like
+from ..model.brown import OPENCV_LENGTHS, Brown, _browns_like
 from ._base import FormatError
+from ._fields import DECIMAL
 
-_NUMBER = r"[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?"
+#: A number's syntax: the one every FileStorage value is read with (``_fields.DECIMAL``).
+_NUMBER = DECIMAL.pattern
 _ENTRY = re.compile(
     r"""
     (?P<key>[A-Za-z_][A-Za-z0-9_]*):[ ]+
@@ -164,15 +167,16 @@ def _matrix(
 
 _INDEXED_KEY = re.compile(r"(?:([MK])|(D)|image_(width|height))(\d+)")
 _SIZE_TEXT = re.compile(r"\d{1,7}")
-#: Brown's groups (k, d, p, s, tilt) as columns of OpenCV's distortion vector of each
-#: length, as ``Brown.from_opencv`` takes them apart; the core's order is k, d, p, s, tilt.
-_OPENCV_COLUMNS = {
-    4: ((0, 1), (), (2, 3), (), ()),
-    5: ((0, 1, 4), (), (2, 3), (), ()),
-    8: ((0, 1, 4), (5, 6, 7), (2, 3), (), ()),
-    12: ((0, 1, 4), (5, 6, 7), (2, 3), (8, 9, 10, 11), ()),
-    14: ((0, 1, 4), (5, 6, 7), (2, 3), (8, 9, 10, 11), (12, 13)),
-}
+
+
+@functools.cache
+def _opencv_columns(n: int) -> tuple[tuple[int, ...], ...]:
+    """Brown's groups (k, d, p, s, tilt) as columns of OpenCV's distortion vector of ``n``
+    values: ``Brown.from_opencv`` itself, taking apart the vector 0, 1, …, n − 1 (the
+    order of the groups is the core's, k, d, p, s, tilt)."""
+    b = Brown.from_opencv([float(i) for i in range(n)])
+    return tuple(tuple(int(v) for v in g) for g in (b.k, b.denominator, b.p, b.s, b.tilt))
+
 
 #: make(items, key, n): the reader's own camera of matrix ``key`` (index ``n``) from a tree
 #: of ``items``, the entries of that camera alone.
@@ -251,7 +255,7 @@ def _cameras(
         # reader words) is the reader's to make.
         plain_k = k[1] == 0.0 and k[3] == 0.0 and k[6] == 0.0 and k[7] == 0.0 and k[8] == 1.0
         n = -1 if d is None else len(d)
-        if not plain_k or (d is not None and n not in _OPENCV_COLUMNS):
+        if not plain_k or (d is not None and n not in OPENCV_LENGTHS):
             out[i] = made(i)
         else:
             layouts.setdefault(n, []).append(i)
@@ -270,10 +274,11 @@ def _cameras(
         else:
             if not isinstance(m, Brown):
                 raise ValueError("not a Brown model")
-            cols = _OPENCV_COLUMNS[n]
+            cols = _opencv_columns(n)
             D = np.array([rows[i][3] for i in rest])
             params = D[:, [c for g in cols for c in g]]
-            terms = _terms(m)[0], tuple(p for p, _ in _terms(m)[1])
+            top, by_power = _terms(m)
+            terms = top, tuple(p for p, _ in by_power)
         ok = frames_pass((w, h), K[:, 0], K[:, 4], K[:, 2], K[:, 5], terms, params)
         good = [i for i, passed in zip(rest, ok.tolist(), strict=True) if passed]
         for i, passed in zip(rest, ok.tolist(), strict=True):

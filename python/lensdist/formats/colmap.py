@@ -132,6 +132,7 @@ COLMAP has no skew: a skewed camera is refused by ``ld.write`` and fitted by
 
 from __future__ import annotations
 
+import functools
 import math
 import re
 import struct
@@ -176,6 +177,13 @@ class ColmapModel:
     @property
     def extra(self) -> tuple[str, ...]:
         return self.params[self.n_pinhole :]
+
+    @property
+    def brown_columns(self) -> _colmap_columns.Columns | None:
+        """Which of the extra parameters make Brown's k, d and p groups, for the readers'
+        array path (``_colmap_columns``): ((), (), ()) for a pinhole, ``None`` for a model
+        whose lensdist model is no Brown."""
+        return _brown_columns(self.name)
 
 
 def _m(name: str, id_: int | None, params: str) -> ColmapModel:
@@ -237,14 +245,9 @@ HEADER = (
 NUMBER = DECIMAL
 _INT = DIGITS
 _LINE = re.compile(r"\s*\d+\s+([A-Z_]+)\s+\d+\s+\d+(?:\s+\S+)*\s*")
-#: COLMAP's camera_t is uint32 (``util/types.h``), in cameras.txt and cameras.bin alike;
-#: 0 is a legal id (pycolmap reads it) — only uint32's maximum is COLMAP's invalid id.
-MAX_ID = 2**32 - 1
-#: The most distinct rows (and distortion models) a reader keeps to share among cameras:
-#: a project with one camera per image repeats a few intrinsics many times, and the first
-#: thousands of distinct rows are all a file of such repeats has; past them each camera is
-#: made on its own, and the memory of the cache stays bounded.
-MAX_SHARED = 4096
+#: The largest camera id and the most rows shared among cameras, for both readers.
+MAX_ID = _colmap_columns.MAX_ID
+MAX_SHARED = _colmap_columns.MAX_SHARED
 
 
 # --- COLMAP values ↔ ld.Camera ------------------------------------------------------------
@@ -289,6 +292,22 @@ def distortion_model(name: str, extra: Sequence[float]) -> Model | None:
             "lensdist cameras are perspective"
         )
     raise ValueError(f"unknown COLMAP camera model {name!r}; the models are {list(MODELS)}")
+
+
+@functools.cache
+def _brown_columns(name: str) -> _colmap_columns.Columns | None:
+    # distortion_model itself, on the extra parameters 1, 2, … n: each group of the Brown it
+    # makes names its columns (none is 0, so FULL_OPENCV's k4..k6 are its denominator).
+    n = len(MODELS[name].extra)
+    try:
+        m = distortion_model(name, [float(i + 1) for i in range(n)])
+    except ValueError:
+        return None
+    if m is None:
+        return ((), (), ())
+    if not isinstance(m, Brown) or m.s or m.tilt:
+        return None
+    return tuple(tuple(int(v) - 1 for v in g) for g in (m.k, m.denominator, m.p))  # type: ignore[return-value]
 
 
 def camera_from_colmap(

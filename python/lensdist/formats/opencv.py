@@ -889,6 +889,10 @@ def _read_yaml(text: str, path: Path, size: tuple[int, int] | None = None) -> di
         cams = _opencv_plain.indexed_cameras(items, make)
         if cams is not None:
             return cams
+        # Another plain file: its tree from the entries already scanned (load_yaml would
+        # scan the text again).
+        root = _opencv_plain.tree(items, Map, Seq, _str)
+        return cameras_from_storage(root, path, "opencv-yaml", size)
     return cameras_from_storage(load_yaml(text, path), path, "opencv-yaml", size)
 
 

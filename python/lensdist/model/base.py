@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import math
 import re
+from abc import ABC, abstractmethod
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any, ClassVar, Literal, overload
@@ -55,7 +56,7 @@ def check_direction(direction: str) -> str:
     return direction
 
 
-class Model:
+class Model(ABC):
     """Base of the model dataclasses.
 
     A *distortion* model's own formula maps ideal → distorted points (OpenCV, Metashape,
@@ -69,13 +70,17 @@ class Model:
     #: model's formula runs on coordinates relative to it.
     center: tuple[float, float] | None = None
 
-    # Subclasses provide these two.
+    # What each model class gives (Brown from its groups, RegistryModel from its fields);
+    # the rest of the class is built on these two. Abstract: a class without them cannot
+    # be made.
+    @abstractmethod
     def layout(self) -> dict[str, int]:
-        raise NotImplementedError
+        """The size of each parameter group, as the core's registry names them."""
 
     @property
+    @abstractmethod
     def params(self) -> NDArray[np.float64]:
-        raise NotImplementedError
+        """The parameter vector, in the core's order."""
 
     def _spec(self) -> tuple[str, str, dict[str, int], list[float]]:
         return (self.registry_name, self.direction, self.layout(), [float(v) for v in self.params])
